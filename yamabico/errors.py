@@ -15,3 +15,7 @@ class NotALogError(YamabicoError):
 
 class ScenarioError(YamabicoError):
     """A scenario file is malformed."""
+
+
+class MachineError(YamabicoError):
+    """A machine is configured wrongly (unknown PU, duplicate pid, change after boot)."""
