@@ -5,7 +5,7 @@ from __future__ import annotations
 from collections.abc import Generator
 from typing import Any
 
-from tests.kernel.helpers import echo, idle, kinds, machine
+from tests.kernel.helpers import echo, kinds, machine
 from yamabico.kernel import SVC, Alarm, Compute, Context, Send, Wait
 from yamabico.kernel.pool import BUF_HEADER_BYTES
 from yamabico.trace.events import BufAlloc, BufFree, MsgReceive
@@ -69,7 +69,7 @@ def test_rcs_messages_wait_for_a_buffer_instead_of_being_lost() -> None:
             yield Wait()  # ... and frees its buffer only here
 
     got: list[Any] = []
-    m, sink = machine("brain", pool_bytes=56)  # 50 + 4 taken: no room for 1 + 4 more
+    m, _ = machine("brain", pool_bytes=56)  # 50 + 4 taken: no room for 1 + 4 more
     m.add_process("brain", 1, "HOG", hog, priority=5, params={"got": got})
     m.add_process("brain", 2, "SINK", sink_proc, priority=1)
     m.run(100_000)

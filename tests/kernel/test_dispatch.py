@@ -27,7 +27,11 @@ def test_boot_dispatches_in_priority_order_and_each_runs_until_it_waits() -> Non
     m.run(100_000)
     # "At power-on every process is active": three boots, then strict priority order,
     # each one running (never interleaved) until its own wait.
-    assert states(sink.events)[:3] == [(0, 1, "active", "boot"), (0, 2, "active", "boot"), (0, 3, "active", "boot")]
+    assert states(sink.events)[:3] == [
+        (0, 1, "active", "boot"),
+        (0, 2, "active", "boot"),
+        (0, 3, "active", "boot"),
+    ]
     run = [(pid, to) for _, pid, to, _ in states(sink.events)[3:]]
     assert run == [
         (2, "running"), (2, "wait"),

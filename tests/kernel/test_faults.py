@@ -55,5 +55,12 @@ def test_a_faulty_process_is_recorded_and_the_others_keep_running(program: Any, 
     assert len([e for e in sink.events if isinstance(e, MsgDeliver)]) == 3
     # The faulty process never runs again, and RCS reclaimed the buffer it was processing.
     fault_seq = next(e.seq for e in sink.events if isinstance(e, Fault))
-    assert not [e for e in sink.events if e.seq > fault_seq and getattr(e, "pid", None) == 1 and e.pu == "brain" and type(e).__name__ == "State"]
+    assert not [
+        e
+        for e in sink.events
+        if e.seq > fault_seq
+        and getattr(e, "pid", None) == 1
+        and e.pu == "brain"
+        and type(e).__name__ == "State"
+    ]
     assert [e.buf for e in sink.events if isinstance(e, BufFree)] == [1]

@@ -73,7 +73,9 @@ def test_remote_ping_pong_gets_its_answer_from_register_a() -> None:
     answer: list[Any] = []
     m, sink = machine("brain", "leg", costs=CostModel())
     m.add_link("brain", "leg")
-    m.add_process("brain", 3, "PING", ping, priority=1, servers=[("leg", 1)], params={"answer": answer})
+    m.add_process(
+        "brain", 3, "PING", ping, priority=1, servers=[("leg", 1)], params={"answer": answer}
+    )
     m.add_process("leg", 1, "ECHO", echo, priority=1)
     m.run(100_000)
     assert answer == [(("leg", 1), b"\x02hi")]

@@ -40,7 +40,9 @@ def one_call(call: Any) -> Any:
         (Io("camera", b""), "io", "ENODEV"),
     ],
 )
-def test_a_bad_svc_returns_its_error_status_and_the_process_goes_on(call: Any, svc: str, status: str) -> None:
+def test_a_bad_svc_returns_its_error_status_and_the_process_goes_on(
+    call: Any, svc: str, status: str
+) -> None:
     m, sink = machine("brain", "island")
     results: list[Any] = []
     m.add_process("brain", 1, "CALLER", one_call(call), priority=1, params={"results": results})
