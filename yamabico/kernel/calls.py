@@ -76,7 +76,7 @@ def _record(
 ) -> None:
     m.sink.emit(
         Svc(
-            seq=m.take_seq(),
+            seq=m._take(),
             t=m.now_us,
             pu=pu.name,
             pid=proc.pid,

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import contextlib
 import heapq
+import itertools
 import random
 from collections.abc import Callable, Iterable, Mapping
 from types import MappingProxyType
@@ -34,7 +35,6 @@ from yamabico.trace.events import (
     ACTIVE,
     RUNNING,
     Address,
-    Event,
     Fault,
     Proc,
     RunEnd,
@@ -62,7 +62,8 @@ class Machine:
         self.links: list[tuple[str, Direction, Direction]] = []
         self._heap: list[tuple[int, int, Action, tuple[Any, ...]]] = []
         self._n = 0  # insertion counter: the tie-breaker of the heap
-        self._seq = 0  # the next event's seq
+        self._seqs = itertools.count()  # seq numbers: 0, 1, 2, ...
+        self._take = self._seqs.__next__
         self._act = 0  # the next activation stamp (order of becoming active)
         self._next_msg = 1
         self._next_buf = 1
@@ -191,7 +192,7 @@ class Machine:
             if self._stop_reason is not None:
                 reason = self._stop_reason
                 break
-            if max_events is not None and self._seq >= max_events:
+            if max_events is not None and self.events_emitted >= max_events:
                 reason = "max_events"
                 break
             if not heap:
@@ -211,7 +212,11 @@ class Machine:
     @property
     def events_emitted(self) -> int:
         """How many events this machine has emitted so far."""
-        return self._seq
+        # Peek at the counter by taking one number and restarting the count from it.
+        n = next(self._seqs)
+        self._seqs = itertools.count(n)
+        self._take = self._seqs.__next__
+        return n
 
     def occupancy(self) -> dict[str, float]:
         """Each PU's busy fraction over the run so far."""
@@ -229,17 +234,9 @@ class Machine:
 
     # -- kernel internals, shared with calls.py and transport.py -------------------------
 
-    def emit(self, event_type: type[Event], **fields: Any) -> None:
-        """Emit one event on the current instant (slow path; hot paths inline it)."""
-        seq = self._seq
-        self._seq = seq + 1
-        self.sink.emit(event_type(seq=seq, t=self.now_us, **fields))
-
     def take_seq(self) -> int:
-        """The seq of the next event."""
-        seq = self._seq
-        self._seq = seq + 1
-        return seq
+        """The seq of the next event (hot paths call the bound ``_take`` directly)."""
+        return self._take()
 
     def new_msg(self) -> int:
         """A fresh message id."""
@@ -261,7 +258,7 @@ class Machine:
         """Move ``proc`` to the active state and enter it in the ready list."""
         self.sink.emit(
             State(
-                seq=self.take_seq(),
+                seq=self._take(),
                 t=self.now_us,
                 pu=pu.name,
                 pid=proc.pid,
@@ -281,7 +278,7 @@ class Machine:
         """Take the running ``proc`` off the processor into state ``to``."""
         self.sink.emit(
             State(
-                seq=self.take_seq(),
+                seq=self._take(),
                 t=self.now_us,
                 pu=pu.name,
                 pid=proc.pid,
@@ -302,7 +299,7 @@ class Machine:
         for it stay queued (a sender cannot know that its receiver has died).
         """
         self.sink.emit(
-            Fault(seq=self.take_seq(), t=self.now_us, pu=pu.name, pid=proc.pid, error=error)
+            Fault(seq=self._take(), t=self.now_us, pu=pu.name, pid=proc.pid, error=error)
         )
         proc.faulted = True
         proc.pending = None
@@ -349,7 +346,7 @@ class Machine:
     def _dispatch(self, proc: Process, pu: ProcessingUnit) -> None:
         self.sink.emit(
             State(
-                seq=self.take_seq(),
+                seq=self._take(),
                 t=self.now_us,
                 pu=pu.name,
                 pid=proc.pid,
@@ -426,7 +423,7 @@ class Machine:
                 ctx = proc.ctx
                 self.sink.emit(
                     Proc(
-                        seq=self.take_seq(),
+                        seq=self._take(),
                         t=0,
                         pu=name,
                         pid=pid,
@@ -447,7 +444,7 @@ class Machine:
         self._ended = reason
         first = next(iter(self.pus), "rcs")
         self.sink.emit(
-            RunEnd(seq=self.take_seq(), t=self.now_us, pu=first, reason=reason, t_end=self.now_us)
+            RunEnd(seq=self._take(), t=self.now_us, pu=first, reason=reason, t_end=self.now_us)
         )
 
     def _stop_running(self, proc: Process, pu: ProcessingUnit) -> None:

@@ -36,14 +36,14 @@ def alloc(m: Machine, pu: ProcessingUnit, size: int, msg: int) -> int:
     """Take a buffer for message ``msg`` from ``pu``'s pool (the caller checked it fits)."""
     buf = m.new_buf()
     pu.pool.take(buf, size)
-    m.sink.emit(BufAlloc(seq=m.take_seq(), t=m.now_us, pu=pu.name, buf=buf, size=size, msg=msg))
+    m.sink.emit(BufAlloc(seq=m._take(), t=m.now_us, pu=pu.name, buf=buf, size=size, msg=msg))
     return buf
 
 
 def free_buffer(m: Machine, pu: ProcessingUnit, buf: int) -> None:
     """Return a buffer to ``pu``'s pool and let anything waiting for one retry."""
     pu.pool.give(buf)
-    m.sink.emit(BufFree(seq=m.take_seq(), t=m.now_us, pu=pu.name, buf=buf))
+    m.sink.emit(BufFree(seq=m._take(), t=m.now_us, pu=pu.name, buf=buf))
     if pu.backlog or pu.blocked_links:
         m.at(m.now_us, retry_waiting, m, pu)
 
@@ -52,7 +52,7 @@ def emit_send(m: Machine, msg: int, src: Address, dst: Address, data: bytes, buf
     """Record the creation of a message on its source PU."""
     m.sink.emit(
         MsgSend(
-            seq=m.take_seq(),
+            seq=m._take(),
             t=m.now_us,
             pu=src[0],
             msg=msg,
@@ -73,9 +73,7 @@ def deliver(
 ) -> None:
     """Queue a message for its receiver; a waiting receiver becomes active."""
     proc.queue.append((msg, src, data, buf))
-    m.sink.emit(
-        MsgDeliver(seq=m.take_seq(), t=m.now_us, pu=pu.name, msg=msg, pid=proc.pid, buf=buf)
-    )
+    m.sink.emit(MsgDeliver(seq=m._take(), t=m.now_us, pu=pu.name, msg=msg, pid=proc.pid, buf=buf))
     if proc.state == WAIT and not proc.faulted:
         m.activate(proc, pu, "message", msg)
 
@@ -84,7 +82,7 @@ def receive(m: Machine, proc: Process, pu: ProcessingUnit) -> Message:
     """Take the head of ``proc``'s queue: the result of its ``Wait``."""
     msg, src, data, buf = proc.queue.popleft()
     proc.current_buf = buf
-    m.sink.emit(MsgReceive(seq=m.take_seq(), t=m.now_us, pu=pu.name, msg=msg, pid=proc.pid))
+    m.sink.emit(MsgReceive(seq=m._take(), t=m.now_us, pu=pu.name, msg=msg, pid=proc.pid))
     return Message(sender=src, data=data, msg=msg)
 
 
@@ -114,7 +112,7 @@ def start_tx(m: Machine, direction: Direction) -> None:
     direction.arrived = False
     m.sink.emit(
         LinkTx(
-            seq=m.take_seq(),
+            seq=m._take(),
             t=m.now_us,
             pu=direction.src_pu,
             msg=item.msg,
@@ -142,7 +140,7 @@ def land(m: Machine, direction: Direction, dst_pu: ProcessingUnit, item: InFligh
     buf = alloc(m, dst_pu, len(item.data), item.msg)
     m.sink.emit(
         LinkRx(
-            seq=m.take_seq(),
+            seq=m._take(),
             t=m.now_us,
             pu=dst_pu.name,
             msg=item.msg,
