@@ -42,8 +42,13 @@ ENODEV: Final = "ENODEV"  # no such device on this PU
 STATUSES: Final = (OK, EINVAL, ENOPROC, ESELF, ENOBUF, ENOLINK, ENODEV)
 
 
-class _Event(msgspec.Struct, frozen=True, kw_only=True, tag_field="kind"):
-    """Fields common to every kernel event."""
+class _Event(msgspec.Struct, frozen=True, kw_only=True, tag_field="kind", gc=False):
+    """Fields common to every kernel event.
+
+    ``gc=False``: events hold only scalars, strings and lists/dicts of them, so they
+    can never be part of a reference cycle; untracked, a list of millions of events
+    costs the garbage collector nothing.
+    """
 
     seq: int  # 0, 1, 2, ... global across PUs
     t: int  # virtual time [us], non-decreasing with seq
