@@ -77,7 +77,11 @@ def record_cmd(
       yamabico record my-maze.toml --duration 60 -o /tmp/run.mcap
     """
     sc = builtins.resolve(scenario)
-    path = output if output is not None else default_output(sc, seed)
+    if output is None:
+        path = default_output(sc, seed)
+        path.parent.mkdir(exist_ok=True)  # logs/ is where recordings go, by convention
+    else:
+        path = output
     check_output(path)
     until = sc.duration_us if duration is None else round(duration * US)
     if quiet or not sys.stderr.isatty():
