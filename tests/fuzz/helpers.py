@@ -1,0 +1,160 @@
+"""Shared builders for the fuzz tests: small scenarios and the planted kernel bugs."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import pytest
+
+from yamabico.fuzz.ops import OpCompute, OpSend, OpSleep, OpWait
+from yamabico.fuzz.scenario import FuzzScenario, JobSpec, LinkSpec, ProcessSpec, PuSpec
+from yamabico.kernel import Send, Wait, calls, transport
+from yamabico.kernel.machine import Machine
+from yamabico.kernel.pu import ProcessingUnit
+from yamabico.trace.events import ACTIVE, OK, WAIT
+
+
+def ping_pong() -> FuzzScenario:
+    """Two PUs: a parent on pu0 calls its child on pu1, which answers register A."""
+    return FuzzScenario(
+        pus=(PuSpec("pu0", 256, ("echo",)), PuSpec("pu1")),
+        links=(LinkSpec("pu0", "pu1", 300, 10),),
+        processes=(
+            ProcessSpec(
+                "pu0",
+                1,
+                "parent",
+                5,
+                children=(("pu1", 7),),
+                ops=(OpSend(("pu1", 7), 2, 0), OpWait(), OpCompute(100)),
+            ),
+            ProcessSpec("pu1", 7, "child", 3, ops=(OpWait(), OpSend("sender", 1, 0))),
+            ProcessSpec("pu1", 9, "low", 1, ops=(OpSleep(500), OpCompute(50))),
+        ),
+        jobs=(JobSpec(2000, ("pu1", 9), b"\x00"),),
+        name="ping-pong",
+    )
+
+
+# -- planted bugs: each breaks one rule of the paper ----------------------------------
+
+
+def _wait_without_free(m: Machine, proc: Any, pu: ProcessingUnit, svc: Wait) -> Any:
+    """Wait, but forget the last message's buffer instead of freeing it."""
+    calls._record(m, pu, proc, "wait", {}, OK)
+    proc.current_buf = None
+    if proc.queue:
+        return transport.receive(m, proc, pu)
+    m.leave_running(proc, pu, WAIT, "wait")
+    proc.receiving = True
+    return calls.BLOCKED
+
+
+def _send_accepting_self(m: Machine, proc: Any, pu: ProcessingUnit, svc: Send) -> Any:
+    """Send, but let a process send to itself."""
+    dst = svc.dst
+    address = (pu.name, dst) if isinstance(dst, int) else tuple(dst)
+    data = svc.data
+    if address == proc.ctx.address and len(data) <= 255 and pu.pool.fits(len(data)):
+        args = {"dst": list(address), "len": len(data), "key": data[0] if data else None}
+        calls._record(m, pu, proc, "send", args, OK)
+        transport.send_local(m, pu, proc.ctx.address, proc, bytes(data))
+        return OK
+    return calls._send(m, proc, pu, svc)
+
+
+def _push_ready_lowest_first(self: ProcessingUnit, proc: Any) -> None:
+    """Enter the ready list with the priority order turned round."""
+    import heapq
+
+    heapq.heappush(self.ready, (proc.priority, proc.act_seq, proc.pid))
+
+
+def _reschedule_without_preemption(self: Machine, pu: ProcessingUnit) -> None:
+    """Dispatch only an idle PU: a running process is never preempted."""
+    while pu.running is None:
+        top = pu.top_ready()
+        if top is None:
+            return
+        pu.pop_ready()
+        self._dispatch(top, pu)
+
+
+def plant(monkeypatch: pytest.MonkeyPatch, bug: str) -> None:
+    """Plant one kernel bug by name."""
+    if bug == "buffer-not-freed":
+        monkeypatch.setitem(calls._HANDLERS, Wait, _wait_without_free)
+    elif bug == "send-to-self-accepted":
+        monkeypatch.setitem(calls._HANDLERS, Send, _send_accepting_self)
+    elif bug == "lower-priority-dispatched":
+        monkeypatch.setattr(ProcessingUnit, "push_ready", _push_ready_lowest_first)
+    elif bug == "message-delivered-twice":
+        original: Callable[..., None] = transport.deliver
+
+        def twice(*args: Any) -> None:
+            original(*args)
+            original(*args)
+
+        monkeypatch.setattr(transport, "deliver", twice)
+    elif bug == "preemption-skipped":
+        monkeypatch.setattr(Machine, "_reschedule", _reschedule_without_preemption)
+    else:
+        raise ValueError(bug)
+
+
+#: Each planted bug and the invariant that must catch it.
+BUGS: dict[str, str] = {
+    "buffer-not-freed": "buffers-freed",
+    "send-to-self-accepted": "no-self-wake",
+    "lower-priority-dispatched": "priority-dispatch",
+    "message-delivered-twice": "exactly-once-delivery",
+    "preemption-skipped": "priority-dispatch",
+}
+
+
+def _push_ready_newest_first(self: ProcessingUnit, proc: Any) -> None:
+    """Enter the ready list with equal priorities in the reverse order of becoming active."""
+    import heapq
+
+    heapq.heappush(self.ready, (-proc.priority, -proc.act_seq, proc.pid))
+
+
+def _top_ready_newest_first(self: ProcessingUnit) -> Any:
+    """The ready list's head, for entries made by ``_push_ready_newest_first``."""
+    import heapq
+
+    while self.ready:
+        _, neg_act_seq, pid = self.ready[0]
+        proc = self.procs[pid]
+        if proc.state == ACTIVE and proc.act_seq == -neg_act_seq and not proc.faulted:
+            return proc
+        heapq.heappop(self.ready)
+    return None
+
+
+def plant_fifo_reversed(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A bug no invariant sees: equal priorities run newest first (the model sees it)."""
+    monkeypatch.setattr(ProcessingUnit, "push_ready", _push_ready_newest_first)
+    monkeypatch.setattr(ProcessingUnit, "top_ready", _top_ready_newest_first)
+
+
+def rewrite_log(src: Any, dst: Any, alter: Callable[[Any], Any]) -> None:
+    """Copy a log event by event through ``alter`` (None drops the event)."""
+    from yamabico.trace.reader import open_log
+    from yamabico.trace.writer import McapWriter
+
+    reserved = ("format_version", "scenario", "seed", "yamabico_version")
+    with open_log(src) as log:
+        meta = log.metadata
+        with McapWriter(
+            dst,
+            scenario_name=meta["scenario"],
+            scenario_text=log.scenario_text,
+            seed=int(meta["seed"]),
+            extra_metadata={k: v for k, v in meta.items() if k not in reserved},
+        ) as writer:
+            for event in log.events():
+                changed = alter(event)
+                if changed is not None:
+                    writer.emit(changed)

@@ -1,0 +1,156 @@
+"""``yamabico fuzz``: a property-based campaign against the kernel, outside pytest.
+
+Generates whole machines with Hypothesis, runs each in memory and audits it with
+the verifier; on a failure, shrinks it and writes the smallest machine found as
+``DIR/counterexample-<hash>.mcap`` (with its scenario attached) and ``.toml``,
+and prints the commands that replay and re-run it. Exit 0 when nothing failed,
+1 on a failure, 2 on bad arguments. The same ``--seed`` gives the same campaign.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import click
+from rich.console import Console
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+from yamabico.trace.events import KINDS
+
+if TYPE_CHECKING:
+    from yamabico.fuzz.campaign import CampaignResult
+    from yamabico.fuzz.campaign import Progress as CampaignProgress
+
+EXIT_OK = 0
+EXIT_FAILED = 1
+
+
+def _describe(p: CampaignProgress) -> str:
+    what = f"shrinking ({p.shrinks} runs)" if p.shrinking else "fuzzing"
+    return (
+        f"{what}  {p.rate:6.0f} ex/s  kinds {p.kinds}/{len(KINDS)}  "
+        f"invariants at risk {p.exercised}/{p.invariants}"
+    )
+
+
+def _report(console: Console, result: CampaignResult) -> None:
+    cov = result.coverage
+    cfg = result.config
+    rate = result.examples / result.elapsed_s if result.elapsed_s > 0 else 0.0
+    console.print(
+        f"{result.examples} examples, seed {cfg.seed}, {result.elapsed_s:.1f} s "
+        f"({rate:.0f} examples/s, {cov.events:,} kernel events)"
+    )
+    never_kinds = cov.kinds_never()
+    console.print(
+        f"event kinds seen: {len(cov.kinds)}/{len(KINDS)}"
+        + (f"  never: {', '.join(never_kinds)}" if never_kinds else "")
+    )
+    exercised = cov.exercised(cfg.invariants)
+    never = cov.never_at_risk(cfg.invariants)
+    console.print(
+        f"invariants at risk: {len(exercised)}/{len(cfg.invariants)}"
+        + (f"  never at risk: {', '.join(never)}" if never else "")
+    )
+    produced = [s for s, n in cov.statuses.most_common() if n]
+    missing = cov.statuses_never()
+    console.print(
+        f"SVC statuses produced: {', '.join(produced) or 'none'}"
+        + (f"  never produced: {', '.join(missing)}" if missing else "")
+    )
+    from yamabico.fuzz.campaign import PROGRAM_RULES
+
+    unchecked = [i for i in PROGRAM_RULES if i not in cfg.invariants]
+    if unchecked:
+        console.print(f"not checked (rules about programs, not RCS): {', '.join(unchecked)}")
+
+
+@click.command("fuzz")
+@click.option(
+    "--examples",
+    type=click.IntRange(min=1),
+    default=200,
+    show_default=True,
+    help="How many machines to generate.",
+)
+@click.option(
+    "--seed",
+    type=int,
+    default=0,
+    show_default=True,
+    help="The campaign's seed: the same seed gives the same campaign.",
+)
+@click.option(
+    "--max-events",
+    type=click.IntRange(min=10),
+    default=5000,
+    show_default=True,
+    help="Event budget of one run.",
+)
+@click.option(
+    "--out",
+    "out_dir",
+    type=click.Path(file_okay=False),
+    default="logs",
+    show_default=True,
+    help="Where a counterexample is written.",
+)
+@click.option("--quiet", is_flag=True, help="No progress line and no coverage report.")
+def fuzz(examples: int, seed: int, max_events: int, out_dir: str, quiet: bool) -> None:
+    """Fuzz the kernel with generated machines; shrink and save any counterexample.
+
+    \b
+    Examples:
+      yamabico fuzz                          # 200 machines, seed 0
+      yamabico fuzz --examples 5000 --seed 7 --out /tmp/fuzz
+    """
+    # Imported here: Hypothesis takes a quarter of a second to load, which every
+    # other command would pay at start-up.
+    from yamabico.fuzz.campaign import CampaignConfig, run_campaign
+    from yamabico.fuzz.counterexample import write_counterexample
+    from yamabico.fuzz.scenario import process_count, total_ops
+
+    config = CampaignConfig(examples=examples, seed=seed, max_events=max_events)
+    out = Console(soft_wrap=True)  # commands must stay on one line to be copied
+    err = Console(stderr=True)
+    if quiet or not err.is_terminal:
+        result = run_campaign(config)
+    else:
+        with Progress(
+            TextColumn("[bold]yamabico fuzz[/]"),
+            BarColumn(),
+            MofNCompleteColumn(),
+            TextColumn("{task.description}"),
+            TimeElapsedColumn(),
+            console=err,
+            transient=True,
+        ) as bar:
+            task = bar.add_task("starting", total=examples)
+
+            def show(p: CampaignProgress) -> None:
+                bar.update(task, completed=p.examples, description=_describe(p))
+
+            result = run_campaign(config, on_progress=show)
+    if not quiet:
+        _report(out, result)
+    failure = result.failure
+    if failure is None:
+        out.print("[green]no invariant failed[/]" if not quiet else "ok: no invariant failed")
+        raise click.exceptions.Exit(EXIT_OK)
+    files = write_counterexample(
+        failure.scenario, out_dir, failed=tuple(failure.failed), campaign_seed=seed
+    )
+    scn = failure.scenario
+    out.print(
+        f"[red]FAILED[/] {', '.join(failure.failed)} at example {result.found_at}; "
+        f"shrunk in {result.shrinks} runs to {process_count(scn)} process(es), "
+        f"{total_ops(scn)} op(s), {len(scn.jobs)} job(s)",
+        highlight=False,
+    )
+    for reason in failure.reasons:
+        out.print(f"  {reason}", highlight=False, markup=False)
+    out.print(f"counterexample: {files.log}", highlight=False)
+    out.print(f"scenario:       {files.scenario}", highlight=False)
+    for what, command in files.commands():
+        out.print(f"{what + ':':15} {command}", highlight=False, markup=False)
+    raise click.exceptions.Exit(EXIT_FAILED)

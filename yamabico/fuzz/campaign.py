@@ -1,0 +1,276 @@
+"""A fuzz campaign: generate machines, run them, audit every run, shrink a failure.
+
+Each example is a whole machine (:func:`yamabico.fuzz.strategies.machines`),
+run on the kernel into a :class:`~yamabico.trace.sink.ListSink` and audited in
+memory by :func:`yamabico.verify.verify` (no MCAP on the hot path). A run of
+one PU is also compared, event kind by event kind, with the reference model
+(:mod:`yamabico.fuzz.model`). A kernel exception is a failure too.
+
+Determinism (``--seed``): the campaign is one Hypothesis ``@given`` test run
+outside pytest with ``@seed(seed)``, no example database and only the
+``generate`` and ``shrink`` phases, no deadline and no health checks, so no
+wall-clock time and no state from earlier runs reaches the choice of examples.
+The same seed gives the same examples, the same first failure and the same
+shrunk counterexample. (``derandomize=True`` would also be deterministic, but
+it derives its seed from the test function, so ``--seed`` would change
+nothing; ``.example()`` does not shrink.) Two more things would make a campaign
+depend on its surroundings, and are switched off while it runs: the settings
+profile a test suite may have loaded (the campaign's settings derive from the
+built-in ``default`` profile), and Hypothesis's habit of mixing literals found
+in the *loaded* local modules into examples (a private mechanism, see
+:func:`_no_local_constants`), which would make ``yamabico fuzz`` and the same
+campaign under pytest, or after an unrelated edit, generate different machines.
+
+What is checked: every invariant of the verifier except the rules about
+*programs* rather than the kernel (:data:`PROGRAM_RULES`): a generated program
+may well keep its PU busy for the whole of a short run, which the paper asks
+programmers to avoid ("the total of each process's occupation rate should be
+less than 100 %"), not RCS.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import importlib
+import time
+from collections.abc import Callable, Iterator, Sequence
+from dataclasses import dataclass, field
+from typing import Any, Final
+
+from hypothesis import HealthCheck, Phase, Verbosity, given, seed, settings
+
+from yamabico.fuzz.coverage import Coverage
+from yamabico.fuzz.model import Observed, OnePuModel, observe
+from yamabico.fuzz.scenario import FuzzScenario, build_machine
+from yamabico.fuzz.strategies import GenConfig, machines
+from yamabico.trace.events import Event
+from yamabico.trace.sink import ListSink
+from yamabico.verify import IDS, verify
+
+#: Invariants about how programs are written, not about the kernel: not failures here.
+PROGRAM_RULES: Final = ("occupancy-under-100",)
+#: What a campaign checks by default.
+KERNEL_INVARIANTS: Final = tuple(i for i in IDS if i not in PROGRAM_RULES)
+#: Extra failure ids, besides invariant ids.
+KERNEL_ERROR: Final = "kernel-error"  # the kernel raised: "a kernel bug stops the run loudly"
+MODEL_AGREEMENT: Final = "model-agreement"  # a one-PU run differs from the reference model
+
+
+@dataclass(frozen=True, slots=True)
+class CampaignConfig:
+    """What a campaign does; the same config gives the same campaign."""
+
+    examples: int = 200
+    seed: int = 0
+    max_events: int = 5000  # per run
+    gen: GenConfig = field(default_factory=GenConfig)
+    invariants: tuple[str, ...] = KERNEL_INVARIANTS
+    model: bool = True  # compare one-PU runs with the reference model
+
+
+@dataclass(slots=True)
+class Outcome:
+    """One run of one generated machine, audited."""
+
+    scenario: FuzzScenario
+    events: list[Event]
+    failed: list[str]  # ids of failed invariants, KERNEL_ERROR, MODEL_AGREEMENT
+    reasons: list[str]  # one sentence per failure, with the seq where it shows
+
+    @property
+    def ok(self) -> bool:
+        """True when nothing failed."""
+        return not self.failed
+
+
+def _first_difference(kernel: Observed, model: Observed) -> str | None:
+    for f in dataclasses.fields(Observed):
+        got, want = getattr(kernel, f.name), getattr(model, f.name)
+        if got == want:
+            continue
+        for i, (a, b) in enumerate(zip(got, want, strict=False)):
+            if a != b:
+                return f"{f.name} #{i}: kernel {a}, model {b}"
+        i = min(len(got), len(want))
+        extra = f"kernel {got[i]}" if len(got) > i else f"model {want[i]}"
+        return f"{f.name} #{i}: only the {extra.split()[0]} has it ({extra})"
+    return None
+
+
+def run_example(
+    scenario: FuzzScenario,
+    *,
+    max_events: int | None = None,
+    invariants: Sequence[str] = KERNEL_INVARIANTS,
+    model: bool = True,
+) -> Outcome:
+    """Run one machine in memory and audit it."""
+    sink = ListSink()
+    failed: list[str] = []
+    reasons: list[str] = []
+    limit = max_events if max_events is not None else scenario.max_events
+    try:
+        m = build_machine(scenario, sink=sink)
+        m.run(scenario.until_us, max_events=limit)
+    except Exception as exc:  # a kernel bug: the run stops loudly, and that is a finding
+        failed.append(KERNEL_ERROR)
+        at = sink.events[-1].seq + 1 if sink.events else 0
+        reasons.append(
+            f"{KERNEL_ERROR}: the kernel raised at seq {at}: {type(exc).__name__}: {exc}"
+        )
+    events = sink.events
+    report = verify(events, only=invariants)
+    for r in report.invariants:
+        if not r.ok:
+            failed.append(r.id)
+            first = f": {r.violations[0]}" if r.violations else ""
+            reasons.append(f"{r.id}{first}")
+    if model and not failed and len(scenario.pus) == 1 and not scenario.links:
+        reference = OnePuModel(scenario)
+        if limit is None or len(events) < limit:  # the model has no event budget
+            diff = _first_difference(observe(events), reference.run())
+            if diff is not None:
+                failed.append(MODEL_AGREEMENT)
+                reasons.append(f"{MODEL_AGREEMENT}: {diff}")
+    return Outcome(scenario, events, failed, reasons)
+
+
+@dataclass(slots=True)
+class Progress:
+    """How far a campaign is, for a progress line."""
+
+    examples: int  # generated so far (shrinking steps not counted)
+    total: int
+    elapsed_s: float  # wall-clock, for examples per second only
+    events: int  # kernel events of the examples so far
+    kinds: int  # distinct event kinds seen
+    exercised: int  # invariants put at risk
+    invariants: int  # invariants checked
+    shrinking: bool  # a failure was found and is being shrunk
+    shrinks: int  # shrinking runs so far
+
+    @property
+    def rate(self) -> float:
+        """Examples per second."""
+        return self.examples / self.elapsed_s if self.elapsed_s > 0 else 0.0
+
+
+@dataclass(slots=True)
+class CampaignResult:
+    """What a campaign found and what it exercised."""
+
+    config: CampaignConfig
+    examples: int  # examples generated (shrinking runs not counted)
+    elapsed_s: float
+    coverage: Coverage
+    failure: Outcome | None = None  # the shrunk counterexample
+    found_at: int | None = None  # the example (1-based) that first failed
+    shrinks: int = 0
+
+    @property
+    def ok(self) -> bool:
+        """True when no run failed."""
+        return self.failure is None
+
+
+@contextlib.contextmanager
+def _no_local_constants() -> Iterator[None]:
+    """Keep Hypothesis from drawing constants collected from the modules loaded so far.
+
+    Hypothesis (6.13x and later) draws, now and then, a literal found in the
+    source of any loaded non-library module; which modules are loaded differs
+    between ``yamabico fuzz`` and pytest, so the same seed would generate
+    different machines. This uses Hypothesis internals; on a version without
+    them it does nothing (there is nothing to switch off).
+    """
+    try:
+        providers: Any = importlib.import_module("hypothesis.internal.conjecture.providers")
+        cache = providers.CONSTANTS_CACHE
+        original = providers._get_local_constants
+        empty = providers.Constants(
+            integers=providers.SortedSet(),
+            floats=providers.SortedSet(key=providers.float_to_int),
+            bytes=providers.SortedSet(),
+            strings=providers.SortedSet(),
+        )
+    except (ImportError, AttributeError, TypeError):
+        yield
+        return
+    cache.cache.clear()  # it holds constants chosen from the local ones
+    providers._get_local_constants = lambda: empty
+    try:
+        yield
+    finally:
+        providers._get_local_constants = original
+        cache.cache.clear()
+
+
+class _Found(Exception):
+    """Raised inside the Hypothesis test when a run fails (so that it shrinks)."""
+
+
+def run_campaign(
+    config: CampaignConfig, *, on_progress: Callable[[Progress], None] | None = None
+) -> CampaignResult:
+    """Run a campaign; on a failure, shrink it and return the smallest machine found."""
+    coverage = Coverage()
+    result = CampaignResult(config, 0, 0.0, coverage)
+    start = time.perf_counter()
+
+    def progress() -> None:
+        if on_progress is not None:
+            on_progress(
+                Progress(
+                    examples=result.examples,
+                    total=config.examples,
+                    elapsed_s=time.perf_counter() - start,
+                    events=coverage.events,
+                    kinds=len(coverage.kinds),
+                    exercised=len(coverage.exercised(config.invariants)),
+                    invariants=len(config.invariants),
+                    shrinking=result.found_at is not None,
+                    shrinks=result.shrinks,
+                )
+            )
+
+    @seed(config.seed)
+    @settings(
+        settings.get_profile("default"),  # not whatever profile a test suite loaded
+        max_examples=config.examples,
+        database=None,
+        deadline=None,
+        derandomize=False,
+        phases=(Phase.generate, Phase.shrink),
+        suppress_health_check=list(HealthCheck),
+        verbosity=Verbosity.quiet,
+        report_multiple_bugs=False,
+        print_blob=False,
+    )
+    @given(machines(config.gen))
+    def campaign(scenario: FuzzScenario) -> None:
+        scenario = dataclasses.replace(scenario, max_events=config.max_events)
+        outcome = run_example(
+            scenario,
+            max_events=config.max_events,
+            invariants=config.invariants,
+            model=config.model,
+        )
+        if result.found_at is None:
+            result.examples += 1
+            coverage.add(outcome.events)
+        else:
+            result.shrinks += 1
+        if not outcome.ok:
+            if result.found_at is None:
+                result.found_at = result.examples
+            result.failure = outcome  # Hypothesis replays the smallest one last
+        progress()
+        if not outcome.ok:
+            raise _Found
+
+    with _no_local_constants(), contextlib.suppress(_Found):
+        campaign()  # the shrunk failure is in result.failure
+    result.elapsed_s = time.perf_counter() - start
+    progress()
+    return result
