@@ -1,0 +1,56 @@
+"""The verifier's entry points: audit an iterable of events, or a log file."""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Iterable
+
+from yamabico.trace.events import Event
+from yamabico.trace.reader import open_log
+from yamabico.verify.checker import Checker
+from yamabico.verify.invariants import parse_only
+from yamabico.verify.report import Report
+
+
+def verify(
+    events: Iterable[Event],
+    *,
+    window_ms: int = 1000,
+    only: Iterable[str] | None = None,
+    problem: str | None = None,
+) -> Report:
+    """Check every invariant over ``events`` in one streaming pass.
+
+    Args:
+        events: any iterable of trace events in ``seq`` order (a list, a reader).
+        window_ms: the sliding window of ``occupancy-under-100`` [ms].
+        only: report just these invariant ids (all are still checked).
+        problem: why the source of the events is incomplete (a truncated file), if it is.
+    """
+    selected = parse_only(only)
+    checker = Checker(window_ms=window_ms)
+    checker.feed(events)
+    report = checker.report(problem=problem, only=selected)
+    if not report.complete and report.problem is None:
+        report.problem = "the log does not end with run_end"
+    return report
+
+
+def verify_log(
+    path: str | os.PathLike[str],
+    *,
+    window_ms: int = 1000,
+    only: Iterable[str] | None = None,
+) -> Report:
+    """Audit a recorded log; raises ``NotALogError`` if it cannot be read as one."""
+    selected = parse_only(only)
+    log = open_log(path)
+    with log:
+        checker = Checker(window_ms=window_ms)
+        checker.feed(log.events())
+        problem = None if log.complete else log.problem
+    report = checker.report(problem=problem, only=selected)
+    if not report.complete and report.problem is None:
+        report.problem = "the log does not end with run_end"
+    report.path = os.fspath(path)
+    return report
