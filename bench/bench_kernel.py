@@ -91,7 +91,11 @@ def main() -> None:
     n = args.messages
     rows = []
     # Interleave the contenders so that machine noise hits all of them alike.
-    rates: dict[str, float] = {"yamabico (null sink)": 0.0, "yamabico (list sink)": 0.0, "simpy 4": 0.0}
+    rates: dict[str, float] = {
+        "yamabico (null sink)": 0.0,
+        "yamabico (list sink)": 0.0,
+        "simpy 4": 0.0,
+    }
     for _ in range(args.repeat):
         rates["yamabico (null sink)"] = max(
             rates["yamabico (null sink)"], best_rate(lambda: yamabico_pingpong(n, NullSink()), 1)
@@ -101,7 +105,9 @@ def main() -> None:
         )
         rates["simpy 4"] = max(rates["simpy 4"], best_rate(lambda: simpy_pingpong(n), 1))
     for name, rate in rates.items():
-        rows.append(f"{name:24s} {rate:12,.0f} msg/s  ratio vs simpy {rate / rates['simpy 4']:.2f}x")
+        rows.append(
+            f"{name:24s} {rate:12,.0f} msg/s  ratio vs simpy {rate / rates['simpy 4']:.2f}x"
+        )
     print(f"ping-pong, {n:,} messages, best of {args.repeat}")
     print("\n".join(rows))
 

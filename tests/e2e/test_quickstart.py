@@ -90,7 +90,9 @@ def test_replay_saves_an_rrd_that_rerun_accepts(recorded: tuple[Path, Path]) -> 
     assert rrd.stat().st_size > 10_000
     rerun = Path(sys.executable).with_name("rerun")
     env = {**os.environ, "HOME": str(cwd / "home")}
-    subprocess.run([str(rerun), "rrd", "verify", str(rrd)], check=True, env=env, capture_output=True)
+    subprocess.run(
+        [str(rerun), "rrd", "verify", str(rrd)], check=True, env=env, capture_output=True
+    )
 
 
 def test_reproduce_re_runs_the_log_identically(recorded: tuple[Path, Path]) -> None:

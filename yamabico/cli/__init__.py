@@ -11,6 +11,13 @@ import sys
 import click
 
 from yamabico import __version__
+from yamabico.cli.fuzz import fuzz
+from yamabico.cli.info import info
+from yamabico.cli.record import record_cmd
+from yamabico.cli.replay import replay_cmd
+from yamabico.cli.reproduce import reproduce_cmd
+from yamabico.cli.scenarios import scenarios_cmd
+from yamabico.cli.verify import graph_cmd, verify_cmd
 from yamabico.errors import YamabicoError
 
 EXIT_OK = 0
@@ -36,9 +43,18 @@ def cli(ctx: click.Context, debug: bool) -> None:
     ctx.obj = {"debug": debug}
 
 
-# Each command lives in its own module and registers itself here.
-# -- commands --
-# -- end commands --
+# Each command lives in its own module; the group only collects them.
+for _command in (
+    record_cmd,
+    scenarios_cmd,
+    info,
+    verify_cmd,
+    graph_cmd,
+    replay_cmd,
+    fuzz,
+    reproduce_cmd,
+):
+    cli.add_command(_command)
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -53,9 +69,8 @@ def main(argv: list[str] | None = None) -> None:
         click.echo("error: aborted", err=True)
         code = 130
     except click.UsageError as exc:
-        hint = (
-            f" (see 'yamabico {exc.ctx.command_path.split(' ', 1)[-1]} --help')" if exc.ctx else ""
-        )
+        path = exc.ctx.command_path if exc.ctx else "yamabico"
+        hint = f" (see '{path} --help')"
         click.echo(f"error: {exc.format_message()}{hint}", err=True)
         code = EXIT_BAD_INPUT
     except click.ClickException as exc:
