@@ -115,7 +115,8 @@ def rerun_fuzz(
     scenario = parse_scenario(text)
     machine = build_machine(scenario, seed=seed, sink=sink)
     attach(machine)
-    machine.run(scenario.until_us, max_events=scenario.max_events)
+    until_us = _int_meta(metadata, "duration_us", None)  # `yamabico record --duration`
+    machine.run(scenario.until_us if until_us is None else until_us, max_events=scenario.max_events)
 
 
 def rerun_simulator(

@@ -1,0 +1,52 @@
+"""Record a fuzz scenario (a counterexample's ``.toml``) like any other scenario.
+
+``yamabico record counterexample-<hash>.toml`` runs the generated machine again,
+with another seed or duration if asked, so a user can vary a counterexample.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from yamabico.fuzz.scenario import build_machine, parse_scenario
+from yamabico.sim.recording import Summary
+from yamabico.trace.events import Event, MsgSend
+from yamabico.trace.writer import McapWriter, interrupt_guard
+
+
+class _Counting:
+    """A sink in front of the writer that counts the messages sent."""
+
+    def __init__(self, writer: McapWriter) -> None:
+        self.writer = writer
+        self.messages = 0
+
+    def emit(self, event: Event) -> None:
+        if type(event) is MsgSend:
+            self.messages += 1
+        self.writer.emit(event)
+
+
+def record_fuzz(text: str, seed: int, path: Path, *, duration_us: int | None = None) -> Summary:
+    """Run the fuzz scenario ``text`` with ``seed`` and record it to ``path``."""
+    scenario = parse_scenario(text)
+    until = scenario.until_us if duration_us is None else duration_us
+    with McapWriter(
+        path,
+        scenario_name=scenario.name,
+        scenario_text=text,
+        seed=seed,
+        extra_metadata={"duration_us": str(until)},
+    ) as writer:
+        counting = _Counting(writer)
+        machine = build_machine(scenario, seed=seed, sink=counting)
+        with interrupt_guard(lambda: machine.stop("interrupted")):
+            reason = machine.run(until, max_events=scenario.max_events)
+        return Summary(
+            path=path,
+            reason=reason,
+            t_end_us=machine.now_us,
+            events=machine.events_emitted,
+            messages=counting.messages,
+            occupancy=machine.occupancy(),
+        )
