@@ -84,9 +84,9 @@ def _reschedule_without_preemption(self: Machine, pu: ProcessingUnit) -> None:
 def plant(monkeypatch: pytest.MonkeyPatch, bug: str) -> None:
     """Plant one kernel bug by name."""
     if bug == "buffer-not-freed":
-        monkeypatch.setitem(calls._HANDLERS, Wait, _wait_without_free)
+        monkeypatch.setitem(calls.HANDLERS, Wait, _wait_without_free)
     elif bug == "send-to-self-accepted":
-        monkeypatch.setitem(calls._HANDLERS, Send, _send_accepting_self)
+        monkeypatch.setitem(calls.HANDLERS, Send, _send_accepting_self)
     elif bug == "lower-priority-dispatched":
         monkeypatch.setattr(ProcessingUnit, "push_ready", _push_ready_lowest_first)
     elif bug == "message-delivered-twice":

@@ -66,9 +66,11 @@ def cost(costs: CostModel, svc: object) -> int | None:
 
 
 def perform(m: Machine, proc: Process, pu: ProcessingUnit, svc: Any) -> Any:
-    """Carry out ``svc`` for the running ``proc``; returns its result or ``BLOCKED``."""
-    handler = _HANDLERS[type(svc)]
-    return handler(m, proc, pu, svc)
+    """Carry out ``svc`` for the running ``proc``; returns its result or ``BLOCKED``.
+
+    (The machine's hot loop looks ``HANDLERS`` up itself, to the same effect.)
+    """
+    return HANDLERS[type(svc)](m, proc, pu, svc)
 
 
 def _record(
@@ -198,7 +200,7 @@ def _io(m: Machine, proc: Process, pu: ProcessingUnit, svc: Io) -> IoResult:
     return result
 
 
-_HANDLERS: Final[dict[type, Callable[..., Any]]] = {
+HANDLERS: Final[dict[type, Callable[..., Any]]] = {
     Wait: _wait,
     Send: _send,
     Compute: _compute,

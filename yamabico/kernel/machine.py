@@ -387,14 +387,17 @@ class Machine:
         svc = proc.pending
         if svc is not None:
             proc.pending = None
-            result = calls.perform(self, proc, pu, svc)
+            result = calls.HANDLERS[type(svc)](self, proc, pu, svc)
             if result is calls.BLOCKED or proc.faulted:
                 return
-            proc.resume = result
-            top = pu.top_ready()
-            if top is not None and top.priority > proc.priority:
-                return  # the SVC woke a higher-priority process: _settle preempts us now
-        value, proc.resume = proc.resume, None
+            if pu.ready:
+                top = pu.top_ready()
+                if top is not None and top.priority > proc.priority:
+                    proc.resume = result
+                    return  # the SVC woke a higher-priority process: _settle preempts us now
+            value = result
+        else:
+            value, proc.resume = proc.resume, None
         try:
             nxt = proc.gen.send(value)
         except StopIteration:
@@ -408,7 +411,10 @@ class Machine:
             self.fault(proc, pu, f"yielded {nxt!r} ({type(nxt).__name__}), which is not an SVC")
             return
         proc.pending = nxt
-        self._busy(proc, cost)
+        end = self.now_us + cost
+        proc.busy_end = end
+        self._n += 1
+        heapq.heappush(self._heap, (end, self._n, self._busy_done, (proc, proc.token)))
 
     # -- boot and end ---------------------------------------------------------------------
 
