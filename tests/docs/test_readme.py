@@ -30,3 +30,24 @@ def test_the_quick_start_block_has_exactly_two_lines() -> None:
     lines = [line for line in block.splitlines() if line.strip()]
     assert len(lines) == 2
     assert "yamabico record" in lines[0] and "pytest" in lines[1]
+
+
+def test_the_readme_maze_is_escaped_by_walw(tmp_path: Path) -> None:
+    text = README.read_text(encoding="utf-8")
+    (block,) = re.findall(r"```toml\n(.*?)```", text, flags=re.S)
+    scenario = tmp_path / "my-maze.toml"
+    scenario.write_text(block, encoding="utf-8")
+    out = tmp_path / "my-maze.mcap"
+    subprocess.run(
+        [sys.executable, "-m", "yamabico", "record", str(scenario), "-o", str(out), "--quiet"],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    from yamabico.trace.reader import open_log
+
+    with open_log(out) as log:
+        last = None
+        for last in log.events():
+            pass
+        assert last is not None and last.reason == "exit"  # type: ignore[union-attr]
