@@ -7,6 +7,9 @@ import subprocess
 import sys
 from pathlib import Path
 
+from yamabico.trace.events import RunEnd
+from yamabico.trace.reader import open_log
+
 README = Path(__file__).resolve().parents[2] / "README.md"
 
 
@@ -44,10 +47,6 @@ def test_the_readme_maze_is_escaped_by_walw(tmp_path: Path) -> None:
         text=True,
         check=True,
     )
-    from yamabico.trace.reader import open_log
-
     with open_log(out) as log:
-        last = None
-        for last in log.events():
-            pass
-        assert last is not None and last.reason == "exit"  # type: ignore[union-attr]
+        events = list(log.events())
+    assert isinstance(events[-1], RunEnd) and events[-1].reason == "exit"
