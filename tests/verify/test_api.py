@@ -115,3 +115,23 @@ def test_build_graph_aggregates_messages_and_declared_children() -> None:
         ("A/1", "A/2"),
         ("A/1", "B/1"),
     ]
+
+
+def test_verify_log_reports_progress_up_to_the_last_event(
+    tmp_path: pytest.TempPathFactory, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from pathlib import Path
+
+    from yamabico.trace.writer import McapWriter
+    from yamabico.verify import api
+
+    monkeypatch.setattr(api, "PROGRESS_EVERY", 10)
+    events = baseline()
+    path = Path(str(tmp_path)) / "base.mcap"
+    with McapWriter(path, scenario_name="base", scenario_text="", seed=0) as writer:
+        for event in events:
+            writer.emit(event)
+    seen: list[int] = []
+    report = api.verify_log(path, on_progress=seen.append)
+    assert report.ok
+    assert seen == [*range(10, len(events) + 1, 10), len(events)]

@@ -15,6 +15,7 @@ from pathlib import Path
 import click
 from rich.console import Console
 from rich.markup import escape
+from rich.progress import BarColumn, Progress, TaskID, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
 from yamabico.trace.reader import open_log
@@ -78,6 +79,7 @@ def _render(report: Report, console: Console) -> None:
     help="Sliding window of occupancy-under-100 [ms].",
 )
 @click.option("--only", metavar="ID,...", help="Report only these invariant ids.")
+@click.option("--quiet", is_flag=True, help="No progress bar.")
 @click.pass_context
 def verify_cmd(
     ctx: click.Context,
@@ -86,6 +88,7 @@ def verify_cmd(
     junit: Path | None,
     window_ms: int,
     only: str | None,
+    quiet: bool,
 ) -> None:
     """Audit each LOG against the paper's rules (the 15 invariants of docs/invariants.md).
 
@@ -96,7 +99,28 @@ def verify_cmd(
       yamabico verify run.mcap --only priority-dispatch,buffers-freed
     """
     selected = parse_only(only.split(",")) if only is not None else None
-    reports = [verify_log(path, window_ms=window_ms, only=selected) for path in logs]
+    err = Console(stderr=True)
+    if quiet or not err.is_terminal:
+        reports = [verify_log(path, window_ms=window_ms, only=selected) for path in logs]
+    else:
+        reports = []
+        with Progress(
+            TextColumn("{task.description}"),
+            BarColumn(),
+            TextColumn("{task.completed:,.0f} events"),
+            TimeElapsedColumn(),
+            console=err,
+            transient=True,
+        ) as bar:
+            for path in logs:
+                task = bar.add_task(escape(str(path)), total=None)
+
+                def show(n: int, task: TaskID = task) -> None:
+                    bar.update(task, completed=n)
+
+                reports.append(
+                    verify_log(path, window_ms=window_ms, only=selected, on_progress=show)
+                )
     if junit is not None:
         try:
             junit.write_bytes(to_junit(reports))

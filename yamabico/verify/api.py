@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import os
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable, Iterator
 
 from yamabico.trace.events import Event
 from yamabico.trace.reader import open_log
@@ -36,18 +36,36 @@ def verify(
     return report
 
 
+PROGRESS_EVERY = 50_000  # events between two progress reports
+
+
+def _reporting(events: Iterable[Event], on_progress: Callable[[int], None]) -> Iterator[Event]:
+    """Pass ``events`` through, telling ``on_progress`` how many went by now and then."""
+    count = 0
+    for count, event in enumerate(events, 1):
+        yield event
+        if not count % PROGRESS_EVERY:
+            on_progress(count)
+    on_progress(count)
+
+
 def verify_log(
     path: str | os.PathLike[str],
     *,
     window_ms: int = 1000,
     only: Iterable[str] | None = None,
+    on_progress: Callable[[int], None] | None = None,
 ) -> Report:
-    """Audit a recorded log; raises ``NotALogError`` if it cannot be read as one."""
+    """Audit a recorded log; raises ``NotALogError`` if it cannot be read as one.
+
+    ``on_progress(events_read)`` is called every ``PROGRESS_EVERY`` events, if given.
+    """
     selected = parse_only(only)
     log = open_log(path)
     with log:
         checker = Checker(window_ms=window_ms)
-        checker.feed(log.events())
+        events: Iterable[Event] = log.events()
+        checker.feed(events if on_progress is None else _reporting(events, on_progress))
         problem = None if log.complete else log.problem
     report = checker.report(problem=problem, only=selected)
     if not report.complete and report.problem is None:
