@@ -1,0 +1,117 @@
+"""Replay speed: ``yamabico replay`` against ``rerun mcap convert``, side by side on one file.
+
+The log is a recorded robot run (kernel events *and* the simulator's channels):
+WALW walking along the walls of a closed ring corridor, recorded long enough
+for about ``--events`` events. Measured, each as a command run from the shell
+(process start-up included), best of ``--repeat``:
+
+* ``rerun mcap convert LOG -o X.rrd``: Rerun's own MCAP import, which only
+  copies the raw messages into a recording (the baseline of issue 5's goal);
+* ``yamabico replay LOG --save X.rrd``: the whole replay, audit included;
+* ``yamabico replay LOG --save X.rrd --no-verify``: the replay without the audit;
+* reading alone: ``open_log(LOG).events()`` in this process (the floor).
+
+Goal (issue 5): the replay takes no more than 3x the conversion.
+
+    python bench/bench_replay.py [--events 1000000] [--repeat 3] [--log PATH]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from collections import deque
+from pathlib import Path
+
+from yamabico.replay.sink import rerun_executable
+from yamabico.sim.recording import record
+from yamabico.sim.scenario import load_text
+from yamabico.trace.reader import open_log
+
+#: A 2 m wide corridor around a 4 m block, no exit: WALW walks around it for ever.
+RING = """
+name = "ring"
+description = "A closed ring corridor around a 4 m block (bench_replay)"
+[run]
+duration_s = 60
+[world]
+walls = [[0, 0, 8, 0], [8, 0, 8, 8], [8, 8, 0, 8], [0, 8, 0, 0],
+         [2, 2, 6, 2], [6, 2, 6, 6], [6, 6, 2, 6], [2, 6, 2, 2]]
+[robot]
+start = [1.0, 4.0, 90]
+"""
+
+
+def record_ring(path: Path, events: int) -> int:
+    """Record the ring for about ``events`` events; return how many there are."""
+    scenario = load_text(RING, "<bench_replay>")
+    probe = record(scenario, 0, path, duration_us=60_000_000)
+    rate = probe.events / 60.0  # events per simulated second
+    duration_s = max(60.0, 1.02 * events / rate)
+    return record(scenario, 0, path, duration_us=round(duration_s * 1e6)).events
+
+
+def best(argv: list[str], repeat: int, env: dict[str, str]) -> float:
+    """The best wall time [s] of ``repeat`` runs of a command; fail loudly if it fails."""
+    times = []
+    for _ in range(repeat):
+        start = time.perf_counter()
+        done = subprocess.run(argv, capture_output=True, env=env, check=False)
+        times.append(time.perf_counter() - start)
+        if done.returncode != 0:
+            sys.exit(f"{' '.join(argv)} failed:\n{done.stderr.decode(errors='replace')}")
+    return min(times)
+
+
+def read_only(path: Path, repeat: int) -> float:
+    """The best time [s] to read and decode every event."""
+    times = []
+    for _ in range(repeat):
+        start = time.perf_counter()
+        with open_log(path) as log:
+            deque(log.events(), maxlen=0)
+        times.append(time.perf_counter() - start)
+    return min(times)
+
+
+def main() -> None:
+    """Record (or take) one log, convert and replay it, print the times and ratios."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--events", type=int, default=1_000_000)
+    parser.add_argument("--repeat", type=int, default=3)
+    parser.add_argument("--log", type=Path, help="Replay this log instead of recording one.")
+    args = parser.parse_args()
+    with tempfile.TemporaryDirectory(prefix="bench-replay-") as tmp:
+        folder = Path(tmp)
+        env = dict(os.environ, HOME=str(folder))
+        log = args.log
+        if log is None:
+            log = folder / "ring.mcap"
+            start = time.perf_counter()
+            n = record_ring(log, args.events)
+            print(f"recorded {n:,} events in {time.perf_counter() - start:.1f} s: {log}")
+        with open_log(log) as reader:
+            n = sum(1 for _ in reader.events())
+            channels = reader.message_counts
+        size = log.stat().st_size / 2**20
+        print(f"log: {n:,} events, {size:.1f} MiB, messages per channel {channels}")
+        rrd = str(folder / "out.rrd")
+        replay = [sys.executable, "-m", "yamabico", "replay", str(log), "--save", rrd, "-q"]
+        convert = [rerun_executable(), "mcap", "convert", str(log), "-o", rrd]
+        t_convert = best(convert, args.repeat, env)
+        t_replay = best(replay, args.repeat, env)
+        t_fast = best([*replay, "--no-verify"], args.repeat, env)
+        t_read = read_only(log, args.repeat)
+        print(f"rerun mcap convert          {t_convert:7.2f} s")
+        print(f"yamabico replay             {t_replay:7.2f} s   {t_replay / t_convert:5.2f}x")
+        print(f"yamabico replay --no-verify {t_fast:7.2f} s   {t_fast / t_convert:5.2f}x")
+        print(f"reading the events only     {t_read:7.2f} s   {t_read / t_convert:5.2f}x")
+        print(f"goal: replay <= 3x convert: {'met' if t_replay <= 3 * t_convert else 'NOT met'}")
+
+
+if __name__ == "__main__":
+    main()

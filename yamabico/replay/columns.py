@@ -1,0 +1,122 @@
+"""Columnar output: rows gathered per entity and sent to Rerun in batches.
+
+Discussion: a million events must not become a million ``log`` calls. Each
+entity's rows are appended as tuples to a plain list (the cheapest thing Python
+does) and sent as one ``send_columns`` batch per entity every so many events
+(:mod:`yamabico.replay.timeline` decides how many: memory is bounded by those
+events' rows, whatever the length of the log), with two columnar time indexes:
+``sim_time`` (a duration timeline of virtual time) and ``seq`` (a sequence
+timeline, so a user can step event by event).
+
+The :class:`Recorder` holds the recording and attaches its output (file,
+viewer, server) lazily, once the process table is known, so that the default
+blueprint can name every PU; static data logged before that is queued.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable, Sequence
+from operator import itemgetter
+from typing import Any, Final
+
+import numpy as np
+import rerun as rr
+
+SIM_TIME: Final = "sim_time"
+SEQ: Final = "seq"
+
+#: Builds the component columns of a batch from its value columns.
+ColumnBuilder = Callable[[list[list[Any]]], Iterable[Any]]
+
+
+class Recorder:
+    """A Rerun recording whose output is attached on first use, and its tracks."""
+
+    __slots__ = ("_attach", "_pending", "attached", "rec", "tracks")
+
+    def __init__(self, rec: rr.RecordingStream, attach: Callable[[], None]) -> None:
+        self.rec = rec
+        self._attach = attach
+        self._pending: list[tuple[str, tuple[Any, ...]]] = []
+        self.attached = False
+        self.tracks: list[Track] = []
+
+    def ensure_attached(self) -> None:
+        """Attach the output now (idempotent), then send what was queued."""
+        if self.attached:
+            return
+        self._attach()
+        self.attached = True
+        pending, self._pending = self._pending, []
+        for entity, archetypes in pending:
+            self.rec.log(entity, *archetypes, static=True)
+
+    def log_static(self, entity: str, *archetypes: Any) -> None:
+        """Log timeless data (walls, graph, styles): queued until the output is attached."""
+        if self.attached:
+            self.rec.log(entity, *archetypes, static=True)
+        else:
+            self._pending.append((entity, archetypes))
+
+    def send(
+        self, entity: str, t_us: Sequence[int], seq: Sequence[int], columns: Iterable[Any]
+    ) -> None:
+        """Send one batch of rows of ``entity`` on both timelines."""
+        self.ensure_attached()
+        self.rec.send_columns(
+            entity,
+            indexes=[
+                rr.TimeColumn(SIM_TIME, duration=np.asarray(t_us, dtype="timedelta64[us]")),
+                rr.TimeColumn(SEQ, sequence=np.asarray(seq, dtype=np.int64)),
+            ],
+            columns=columns,
+        )
+
+    def flush_all(self) -> None:
+        """Send every row gathered so far."""
+        for track in self.tracks:
+            track.flush()
+
+
+class Track:
+    """The rows of one entity, kept until a batch is full.
+
+    A row is a tuple ``(t_us, seq, value, ...)``; hot paths append to :attr:`rows`
+    directly, and the pass has the :class:`Recorder` send them every so many events.
+    The builder gets the value columns (one list per value of the row).
+    """
+
+    __slots__ = ("_build", "_recorder", "entity", "rows", "rows_sent")
+
+    def __init__(self, recorder: Recorder, entity: str, build: ColumnBuilder) -> None:
+        self.entity = entity
+        self._recorder = recorder
+        self._build = build
+        self.rows: list[tuple[Any, ...]] = []
+        self.rows_sent = 0
+        recorder.tracks.append(self)
+
+    def add(self, row: tuple[Any, ...]) -> None:
+        """Append one row ``(t_us, seq, value, ...)``."""
+        self.rows.append(row)
+
+    def flush(self) -> None:
+        """Send the rows gathered so far."""
+        rows = self.rows
+        if not rows:
+            return
+        # One C-level pass per column: several times faster than ``zip(*rows)``.
+        t_us, seq, *values = [list(map(itemgetter(i), rows)) for i in range(len(rows[0]))]
+        self.rows_sent += len(rows)
+        rows.clear()  # in place: hot paths may hold ``rows.append``
+        self._recorder.send(self.entity, t_us, seq, self._build(values))
+
+
+def scalars(values: list[list[Any]]) -> list[Any]:
+    """Columns of a time series whose rows hold one float."""
+    return list(rr.Scalars.columns(scalars=np.asarray(values[0], dtype=np.float64)))
+
+
+def text_log(values: list[list[Any]]) -> list[Any]:
+    """Columns of a text log whose rows hold ``text, level``."""
+    return list(rr.TextLog.columns(text=values[0], level=values[1]))
