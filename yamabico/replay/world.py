@@ -26,7 +26,7 @@ from itertools import chain
 from typing import Any, Final
 
 import numpy as np
-import pyarrow as pa  # type: ignore[import-untyped]  # (ships with rerun-sdk)
+import pyarrow as pa  # (ships with rerun-sdk)
 import rerun as rr
 
 from yamabico.replay.columns import Recorder, Track, text_log
