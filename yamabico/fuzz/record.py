@@ -9,22 +9,8 @@ from __future__ import annotations
 from pathlib import Path
 
 from yamabico.fuzz.scenario import build_machine, parse_scenario
-from yamabico.sim.recording import Summary
-from yamabico.trace.events import Event, MsgSend
+from yamabico.sim.recording import CountingSink, Summary
 from yamabico.trace.writer import McapWriter, interrupt_guard
-
-
-class _Counting:
-    """A sink in front of the writer that counts the messages sent."""
-
-    def __init__(self, writer: McapWriter) -> None:
-        self.writer = writer
-        self.messages = 0
-
-    def emit(self, event: Event) -> None:
-        if type(event) is MsgSend:
-            self.messages += 1
-        self.writer.emit(event)
 
 
 def record_fuzz(text: str, seed: int, path: Path, *, duration_us: int | None = None) -> Summary:
@@ -38,7 +24,7 @@ def record_fuzz(text: str, seed: int, path: Path, *, duration_us: int | None = N
         seed=seed,
         extra_metadata={"duration_us": str(until)},
     ) as writer:
-        counting = _Counting(writer)
+        counting = CountingSink(writer)
         machine = build_machine(scenario, seed=seed, sink=counting)
         with interrupt_guard(lambda: machine.stop("interrupted")):
             reason = machine.run(until, max_events=scenario.max_events)

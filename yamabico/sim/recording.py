@@ -35,7 +35,7 @@ class Summary:
     occupancy: dict[str, float] = field(default_factory=dict)
 
 
-class _Counting:
+class CountingSink:
     """A sink in front of the writer that counts the messages sent."""
 
     def __init__(self, writer: McapWriter) -> None:
@@ -85,7 +85,7 @@ def record(
             for topic in topics:
                 writer.add_channel(topic, schema(topic))
             observer = _ChannelWriter(writer)
-        counting = _Counting(writer)
+        counting = CountingSink(writer)
         run = build(scenario, seed, sink=counting, observer=observer, on_tick=on_progress)
         with interrupt_guard(lambda: run.machine.stop("interrupted")):
             reason = run.machine.run(until)
