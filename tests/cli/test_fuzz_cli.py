@@ -90,3 +90,13 @@ def test_bad_flags_exit_2_with_one_line(
     code, _, err = run_main(["fuzz", *args], capsys)
     assert code == 2
     assert err.startswith("error: ") and err.count("\n") == 1
+
+
+def test_an_out_dir_that_cannot_be_made_fails_before_the_campaign(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    blocker = tmp_path / "a-file"
+    blocker.write_text("not a folder")
+    code, out, err = run_main(["fuzz", "--examples", "5", "--out", str(blocker / "sub")], capsys)
+    assert code == 2 and out == ""
+    assert err.startswith("error: cannot write counterexamples to ") and "Traceback" not in err

@@ -9,12 +9,15 @@ and prints the commands that replay and re-run it. Exit 0 when nothing failed,
 
 from __future__ import annotations
 
+import os
+from pathlib import Path
 from typing import TYPE_CHECKING
 
 import click
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
+from yamabico.errors import YamabicoError
 from yamabico.trace.events import KINDS
 
 if TYPE_CHECKING:
@@ -65,6 +68,15 @@ def _report(console: Console, result: CampaignResult) -> None:
         console.print(f"not checked (rules about programs, not RCS): {', '.join(unchecked)}")
 
 
+def _check_out_dir(folder: Path) -> None:
+    """Fail before the campaign, not after it, when a counterexample could not be saved."""
+    existing = folder
+    while not existing.exists() and existing != existing.parent:
+        existing = existing.parent
+    if not existing.is_dir() or not os.access(existing, os.W_OK | os.X_OK):
+        raise YamabicoError(f"cannot write counterexamples to {folder}: pass --out DIR")
+
+
 @click.command("fuzz")
 @click.option(
     "--examples",
@@ -110,6 +122,7 @@ def fuzz(examples: int, seed: int, max_events: int, out_dir: str, quiet: bool) -
     from yamabico.fuzz.counterexample import write_counterexample
     from yamabico.fuzz.scenario import process_count, total_ops
 
+    _check_out_dir(Path(out_dir))
     config = CampaignConfig(examples=examples, seed=seed, max_events=max_events)
     out = Console(soft_wrap=True)  # commands must stay on one line to be copied
     err = Console(stderr=True)
