@@ -52,6 +52,7 @@ MISTAKES: list[tuple[str, str]] = [
     ("[robot]\n", '[robot]\ncolour = "red"\n'),
     ("[6, 0, 6, 6],", "[6, 0, 6],"),
     ("exit = [5, 5, 0.6]", "exit = [5, 5, 0]"),
+    ("exit = [5, 5, 0.6]", "exti = [5, 5, 0.6]"),  # a key after a multi-line array
     ("start = [1, 1.1, 0]", "start = [0.1, 1.1, 0]"),
     ("duration_s = 180", 'duration_s = "3 min"'),
     ("[robot]\n", "[processes.MNTF]\npriority = 5\n\n[robot]\n"),
@@ -360,6 +361,50 @@ def param_problems(page: str) -> list[str]:
     return out
 
 
+def output_rows(page: str, heading: str) -> set[tuple[int | None, str]]:
+    """(key, to) of every message in the output table of the process under ``heading``."""
+    text = section(section(page, heading), "### Output messages")
+    out: set[tuple[int | None, str]] = set()
+    for cell, to in re.findall(r"^\| ((?:`<[^`]*>`(?:, )?)+) \| ([^|]+) \|", text, flags=re.M):
+        for msg in re.findall(r"`<([^`]*)>`", cell):
+            key = msg.split()[0] if msg.strip() else None
+            out.add((None if key is None else int(key), to.strip()))
+    return out
+
+
+def output_problems(page: str, heading: str, sent: Iterable[tuple[str, bytes]]) -> list[str]:
+    """Each (destination, data) a process sent must be a row of its output table.
+
+    A message to the parent (WALW) matches a row addressed to "the parent" or "the sender".
+    """
+    rows = output_rows(page, heading)
+    out: list[str] = []
+    for dst, data in sent:
+        key = data[0] if data else None
+        ok = any(
+            k == key
+            and (to == dst or (dst == "WALW" and to.startswith(("the parent", "the sender"))))
+            for k, to in rows
+        )
+        shown = f"<{key}> to {dst}" if key is not None else f"< > to {dst}"
+        if not ok and f"not on the page: {shown}" not in out:
+            out.append(f"not on the page: {shown}")
+    return out
+
+
+def flw_stopped_in_a_curve() -> list[tuple[str, bytes]]:
+    """What FLW sends in the corridor when a job stops it half way along its first curve."""
+    base = builtins.load("corridor")
+    _reason, events, _obs = run_in_memory(base)
+    sent = messages(events, wiring.ROBOT)
+    t_call = next(t for t, src, dst, _d in sent if (src, dst) == ("FLW", "CD"))
+    t_done = next(t for t, src, dst, _d in sent if (src, dst) == ("CD", "FLW") and t > t_call)
+    job = loader.Job((t_call + t_done) // 2, "FLW", b"\x01")
+    s = dataclasses.replace(base, jobs=(*base.jobs, job))
+    _reason, events, _obs = run_in_memory(s)
+    return [(dst, data) for _t, src, dst, data in messages(events, wiring.ROBOT) if src == "FLW"]
+
+
 #: The paper's functions: WALW's a) to e) and e1 to e5, FLW's a) and b1) to b4).
 RULES = ("a)", "b)", "c)", "d)", "e)", "e1", "e2", "e3", "e4", "e5", "b1)", "b2)", "b3)", "b4)")
 
@@ -606,6 +651,21 @@ def test_the_parameter_tables_match_the_programs() -> None:
         "| `SONAR` | `max_range_m` | 4.0 | m | |",
     )
     assert param_problems(planted) == ["SONAR.max_range_m: taken from the scenario"]
+    planted = PROGRAMS.replace(
+        "| `FLW` | `beam_deg` | 10 | degrees | `[sonar] half_width_deg` |",
+        "| `FLW` | `beam_deg` | 10 | degrees | not taken from `[sonar]` |",
+    )
+    assert param_problems(planted) == ["FLW.beam_deg: taken from the scenario"]
+
+
+def test_flws_output_table_lists_what_flw_sends_even_when_stopped_in_a_curve() -> None:
+    sent = flw_stopped_in_a_curve()
+    assert ("CD", b"\x01") in sent  # FLW stops its child CD
+    assert output_problems(PROGRAMS, "## FLW: follow left walls", sent) == []
+    planted = re.sub(r"^\| `<1>` \| CD \|.*\n", "", PROGRAMS, flags=re.M)
+    assert output_problems(planted, "## FLW: follow left walls", sent) == [
+        "not on the page: <1> to CD"
+    ]
 
 
 def test_the_programs_page_has_a_row_for_every_rule() -> None:

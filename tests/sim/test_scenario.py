@@ -86,3 +86,43 @@ def test_every_built_in_loads_and_unknown_names_list_them() -> None:
         assert builtins.load(name).name == name
     with pytest.raises(ScenarioError, match="built-ins: corridor, crossing"):
         builtins.resolve("nope")
+
+
+MULTILINE = """name = "multi"
+[world]
+walls = [
+  [0, 0, 6, 0],   # rows of a multi-line array are not table headers
+  [6, 0, 6, 6],
+  [6, 6, 0, 6],
+]
+exit = [5, 5, 0.6]
+[robot]
+start = [1, 1.1, 0]
+"""
+
+
+def test_a_key_after_a_multi_line_array_gets_its_own_line() -> None:
+    with pytest.raises(ScenarioError) as err:
+        load_text(MULTILINE.replace("exit = ", "exti = "), "m.toml")
+    assert str(err.value) == "m.toml:8: world.exti: unknown key; did you mean 'exit'?"
+    with pytest.raises(ScenarioError) as err:
+        load_text(MULTILINE.replace("[5, 5, 0.6]", "[5, 5, 0]"), "m.toml")
+    assert str(err.value) == "m.toml:8: world.exit: the radius must be > 0, not 0.0"
+
+
+def test_brackets_inside_values_and_strings_do_not_open_tables() -> None:
+    described = 'name = "multi"\ndescription = """a [fake]\n[robot]\nheader"""\n'
+    text = MULTILINE.replace('name = "multi"\n', described).replace("exit = ", "exti = ")
+    with pytest.raises(ScenarioError) as err:
+        load_text(text, "m.toml")
+    assert str(err.value) == "m.toml:11: world.exti: unknown key; did you mean 'exit'?"
+    text = MULTILINE.replace(
+        "[robot]\nstart = [1, 1.1, 0]", "[robot]\nstart = [\n  1,\n  1.1,\n  0]\nradius = 0.2"
+    )
+    with pytest.raises(ScenarioError) as err:
+        load_text(text, "m.toml")
+    assert str(err.value).startswith("m.toml:14: robot.radius: unknown key")
+    text = MULTILINE.replace("  [6, 6, 0, 6],\n", "  [6, 6, 0, 6],\n  [1],\n")
+    with pytest.raises(ScenarioError) as err:
+        load_text(text, "m.toml")
+    assert str(err.value) == "m.toml:3: world.walls[3]: must be [x1, y1, x2, y2]"

@@ -23,7 +23,8 @@ range against distance walked) and so "the expected position ahead".
     stop: the robot's heading relative to the wall (tenths of a degree, positive
     = towards it), so that the parent can turn relative to the wall (our
     addition; a stop during a CD curve is answered when the curve is done);
-    ``<0 d:s16>`` to CD, ``<1>`` stop to CD.
+    ``<0 d:s16>`` to CD (b4), ``<1>`` stop to CD when FLW itself is stopped
+    while CD is turning.
 (3) Function:
     a) At first if there is a flat wall, go straight and define the reference line.
     b1) If the distance to the left wall suddenly changes, tell the parent and
@@ -226,6 +227,9 @@ def flw(ctx: Context) -> Generator[SVC, Any, None]:
         elif data[:1] == b"\x01":
             if state != "idle":
                 yield Send(sonar, bytes([p.S_STOP]))
+            if state == "turning":
+                # A stopped FLW stops its child: CD's inputs are "<0 d> start" and "<1> stop".
+                yield Send(cd, b"\x01")
             if state in ("turning", "stopping"):
                 state = "stopping"  # answer when CD's curve is done
                 continue

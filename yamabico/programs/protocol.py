@@ -7,13 +7,14 @@ is in tenths of a degree (``s16``, positive = counter-clockwise = left).
 
 Sonar PU process ``SONAR`` (input, from any process; replies go to the sender):
 
-======================== =================================================
-``<0 mask>``             start: readings of the transducers in ``mask`` every cycle
-``<1>``                  stop: cancel everything this sender asked for
-``<2 mask near:u16cm>``  watch: report once when one of ``mask`` reads below ``near``
-``<3 mask>``             read once
-``<4 t:u16ms>``          designate cycle time
-======================== =================================================
+============================= ============================================
+``<0 mask>``                  start: readings of the transducers in ``mask`` every cycle
+``<1>``                       stop: cancel everything this sender asked for
+``<2 trig near:u16cm mask>``  watch: report once when one of ``trig`` reads below
+                              ``near``, with the ranges of ``trig | mask``
+``<3 mask>``                  read once
+``<4 t:u16ms>``               designate cycle time
+============================= ============================================
 
 Its output is ``<k seq mask flags r...>`` with ``k`` the request's key (0, 2, 3),
 ``seq`` the cycle number (mod 256), one ``u16`` range per bit set in ``mask``

@@ -7,9 +7,10 @@ the sonar and leg processes beforehand (``servers``).
 
 (1) Input messages:
     ``<0>`` start, ``<1>`` stop (from RCS etc.), ``<2 t:u16ms>`` designate cycle
-    time (passed on to FLW); from FLW ``<0 wwl0 wwl1 ss>`` section, ``<1 back>``
-    the left wall disappeared ``back`` cm ago, ``<2>`` abnormal, ``<3 psi>`` the
-    heading relative to the wall (the answer to stop); from MF ``<0 ssf>`` / ``<1 ssf>``
+    time (passed on to FLW as ``<3 t>``, while walking as while waiting); from
+    FLW ``<0 wwl0 wwl1 ss>`` section, ``<1 back>`` the left wall disappeared
+    ``back`` cm ago, ``<2>`` abnormal, ``<3 psi>`` the heading relative to the
+    wall (the answer to stop); from MF ``<0 ssf>`` / ``<1 ssf>``
     obstacle found; from the sonar its watch and read-once reports; from the
     leg ``<0 k>`` done and ``<1 k>`` abnormal stop.
 (2) Output messages:
@@ -117,10 +118,20 @@ def walw(ctx: Context) -> Generator[SVC, Any, None]:
         if msg.sender not in mine and msg.key == 1:
             raise Quit("e1: stop")
 
+    def designate(msg: Message) -> Generator[SVC, Any, bool]:
+        """``<2 t>`` designate cycle time, from RCS etc.: pass it to FLW as ``<3 t>``."""
+        if msg.sender in mine or msg.key != 2 or len(msg.data) < 3:
+            return False
+        yield Send(flw, b"\x03" + msg.data[1:3])
+        return True
+
     def expect(pred: Callable[[Message], bool]) -> Generator[SVC, Any, Message]:
         while True:
             msg: Message = yield Wait()
             check(msg)
+            # An input message of WALW's, honoured while it walks as while it waits.
+            if (yield from designate(msg)):
+                continue
             if pred(msg):
                 return msg
 
@@ -219,5 +230,5 @@ def walw(ctx: Context) -> Generator[SVC, Any, None]:
             with contextlib.suppress(Quit):  # e1, e2: quit walking
                 yield from run()
             yield from quit_all()
-        elif msg.key == 2 and len(msg.data) >= 3:
-            yield Send(flw, b"\x03" + msg.data[1:3])
+        else:
+            yield from designate(msg)

@@ -81,7 +81,12 @@ def _robot_params(s: Scenario) -> dict[str, dict[str, Any]]:
     speed_cm_s = max(1, round(s.speed_mps * 100))
     return {
         "WALW": {"speed_cm_s": speed_cm_s, "mount_cm": s.robot_radius * 100},
-        "FLW": {"speed_cm_s": speed_cm_s, "cycle_ms": s.sonar.cycle_ms},
+        "FLW": {
+            "speed_cm_s": speed_cm_s,
+            "cycle_ms": s.sonar.cycle_ms,
+            "beam_deg": s.sonar.half_width_deg,  # FLW's `back` needs the beam's half-width
+            "mount_cm": s.robot_radius * 100,  # and where the transducers sit
+        },
         "CD": {"speed_cm_s": speed_cm_s},
         "MF": {},
         "SONAR": {

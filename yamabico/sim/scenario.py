@@ -162,11 +162,57 @@ _HEADER = re.compile(r"^\s*\[\[?\s*([^\]]+?)\s*\]\]?")
 _KEY = re.compile(r"^\s*([A-Za-z0-9_\-.\"']+)\s*=")
 
 
-def _is_array_table(table: list[str], lines: list[str]) -> bool:
+def _top_level(lines: list[str]) -> list[tuple[int, str]]:
+    """The (line number, text) of lines that start outside any value.
+
+    A line inside a multi-line array, inline table or string (such as the rows
+    ``  [0, 0, 6, 0],`` of ``walls = [...]``) is part of its key's value, never a
+    table header or a key of its own. The text has already parsed as TOML.
+    """
+    out: list[tuple[int, str]] = []
+    depth = 0  # open brackets and braces of a multi-line value
+    quote: str | None = None  # the delimiter of the multi-line string we are in
+    for no, raw in enumerate(lines, start=1):
+        if depth == 0 and quote is None:
+            out.append((no, raw))
+        i, n = 0, len(raw)
+        while i < n:
+            if quote is not None:
+                if quote == '"""' and raw[i] == "\\":
+                    i += 2
+                elif raw.startswith(quote, i):
+                    i, quote = i + 3, None
+                else:
+                    i += 1
+                continue
+            ch = raw[i]
+            if ch == "#":
+                break
+            if raw.startswith(('"""', "'''"), i):
+                quote, i = raw[i : i + 3], i + 3
+            elif ch == '"':
+                i += 1
+                while i < n and raw[i] != '"':
+                    i += 2 if raw[i] == "\\" else 1
+                i += 1
+            elif ch == "'":
+                end = raw.find("'", i + 1)
+                i = n if end < 0 else end + 1
+            else:
+                if ch in "[{":
+                    depth += 1
+                elif ch in "]}":
+                    depth = max(0, depth - 1)
+                i += 1
+    return out
+
+
+def _is_array_table(table: list[str], lines: list[tuple[int, str]]) -> bool:
     """True when ``table`` is an array of tables (``[[...]]``) in this file."""
     dotted = ".".join(table)
     return any(
-        ln.strip().startswith("[[") and ln.strip().strip("[]").strip() == dotted for ln in lines
+        ln.strip().startswith("[[") and ln.strip().strip("[]").strip() == dotted
+        for _no, ln in lines
     )
 
 
@@ -175,7 +221,7 @@ class _Checker:
 
     def __init__(self, source: str, text: str) -> None:
         self.source = source
-        self.lines = text.splitlines()
+        self.lines = _top_level(text.splitlines())
 
     def fail(self, key: Key, problem: str) -> ScenarioError:
         dotted = _dotted(key)
@@ -190,7 +236,7 @@ class _Checker:
         table: list[str] = []
         counts: dict[str, int] = {}
         best: tuple[int, int] | None = None  # (how many names matched, line)
-        for no, raw in enumerate(self.lines, start=1):
+        for no, raw in self.lines:
             if m := _HEADER.match(raw):
                 table = [part.strip().strip("\"'") for part in m.group(1).split(".")]
                 dotted = ".".join(table)
