@@ -190,16 +190,16 @@ def test_no_flag_with_a_display_uses_the_viewer_already_running(
     bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")),
     reason="would open a real viewer window",
 )
-def test_a_viewer_that_cannot_open_its_window_is_reported_at_once(
+def test_a_viewer_that_cannot_open_its_window_is_reported_as_its_own_failure(
     log: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
 ) -> None:
     monkeypatch.setenv("DISPLAY", ":99")  # no X server answers there
     monkeypatch.setattr(sink, "SPAWN_PORT", free_port())
-    start = time.monotonic()
     code, _, stderr = run(["replay", str(log)], capsys)
+    # The viewer's exit is noticed (its own error is shown), not a time-out.
     assert code == 2 and stderr.startswith("error: the Rerun viewer failed: ")
+    assert "did not start listening" not in stderr
     assert stderr.rstrip().endswith("use --save PATH.rrd instead")
-    assert time.monotonic() - start < sink.SERVE_TIMEOUT_S
 
 
 def test_serve_prints_the_local_url_and_cleans_up(
