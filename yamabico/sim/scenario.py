@@ -35,6 +35,7 @@ from typing import Any
 from yamabico.errors import ScenarioError
 from yamabico.sim.geometry import Circle
 from yamabico.sim.locomotion import ROBOT_RADIUS_M, WALK_SPEED_MPS, Pose
+from yamabico.sim.tomlcheck import Checker, Key, kind
 from yamabico.sim.world import MovingObstacle, World, walls_from_lists
 
 US = 1_000_000
@@ -157,170 +158,6 @@ _TABLES: dict[str, tuple[str, ...]] = {
     "job": ("t_s", "process", "data"),
 }
 
-Key = tuple[str | int, ...]
-_HEADER = re.compile(r"^\s*\[\[?\s*([^\]]+?)\s*\]\]?")
-_KEY = re.compile(r"^\s*([A-Za-z0-9_\-.\"']+)\s*=")
-
-
-def _top_level(lines: list[str]) -> list[tuple[int, str]]:
-    """The (line number, text) of lines that start outside any value.
-
-    A line inside a multi-line array, inline table or string (such as the rows
-    ``  [0, 0, 6, 0],`` of ``walls = [...]``) is part of its key's value, never a
-    table header or a key of its own. The text has already parsed as TOML.
-    """
-    out: list[tuple[int, str]] = []
-    depth = 0  # open brackets and braces of a multi-line value
-    quote: str | None = None  # the delimiter of the multi-line string we are in
-    for no, raw in enumerate(lines, start=1):
-        if depth == 0 and quote is None:
-            out.append((no, raw))
-        i, n = 0, len(raw)
-        while i < n:
-            if quote is not None:
-                if quote == '"""' and raw[i] == "\\":
-                    i += 2
-                elif raw.startswith(quote, i):
-                    i, quote = i + 3, None
-                else:
-                    i += 1
-                continue
-            ch = raw[i]
-            if ch == "#":
-                break
-            if raw.startswith(('"""', "'''"), i):
-                quote, i = raw[i : i + 3], i + 3
-            elif ch == '"':
-                i += 1
-                while i < n and raw[i] != '"':
-                    i += 2 if raw[i] == "\\" else 1
-                i += 1
-            elif ch == "'":
-                end = raw.find("'", i + 1)
-                i = n if end < 0 else end + 1
-            else:
-                if ch in "[{":
-                    depth += 1
-                elif ch in "]}":
-                    depth = max(0, depth - 1)
-                i += 1
-    return out
-
-
-def _is_array_table(table: list[str], lines: list[tuple[int, str]]) -> bool:
-    """True when ``table`` is an array of tables (``[[...]]``) in this file."""
-    dotted = ".".join(table)
-    return any(
-        ln.strip().startswith("[[") and ln.strip().strip("[]").strip() == dotted
-        for _no, ln in lines
-    )
-
-
-class _Checker:
-    """Reads values out of the parsed TOML; every complaint names file, key and line."""
-
-    def __init__(self, source: str, text: str) -> None:
-        self.source = source
-        self.lines = _top_level(text.splitlines())
-
-    def fail(self, key: Key, problem: str) -> ScenarioError:
-        dotted = _dotted(key)
-        line = self.line_of(key)
-        where = f"{self.source}:{line}" if line else self.source
-        return ScenarioError(f"{where}: {dotted}: {problem}" if dotted else f"{where}: {problem}")
-
-    def line_of(self, key: Key) -> int | None:
-        """The line where ``key`` is set, or its nearest enclosing table, when it can be known."""
-        names = [k for k in key if isinstance(k, str)]
-        index = next((k for k in key if isinstance(k, int)), None)
-        table: list[str] = []
-        counts: dict[str, int] = {}
-        best: tuple[int, int] | None = None  # (how many names matched, line)
-        for no, raw in self.lines:
-            if m := _HEADER.match(raw):
-                table = [part.strip().strip("\"'") for part in m.group(1).split(".")]
-                dotted = ".".join(table)
-                counts[dotted] = counts.get(dotted, -1) + 1
-                here = table
-            elif m := _KEY.match(raw):
-                here = table + [part.strip().strip("\"'") for part in m.group(1).split(".")]
-            else:
-                continue
-            if here != names[: len(here)] or not here:
-                continue
-            count = counts.get(".".join(table), 0)
-            if (
-                index is not None
-                and table
-                and count != index
-                and _is_array_table(table, self.lines)
-            ):
-                continue
-            if here == names:
-                return no
-            if best is None or len(here) >= best[0]:
-                best = (len(here), no)
-        return best[1] if best else None
-
-    def table(self, value: Any, key: Key, allowed: tuple[str, ...]) -> dict[str, Any]:
-        if not isinstance(value, dict):
-            raise self.fail(key, f"must be a table, not {_kind(value)}")
-        for name in value:
-            if name not in allowed:
-                close = difflib.get_close_matches(name, allowed, n=1)
-                hint = (
-                    f"; did you mean {close[0]!r}?"
-                    if close
-                    else f"; valid keys: {', '.join(allowed)}"
-                )
-                raise self.fail((*key, name), f"unknown key{hint}")
-        return value
-
-    def number(
-        self, value: Any, key: Key, *, positive: bool = False, nonneg: bool = False
-    ) -> float:
-        if (
-            isinstance(value, bool)
-            or not isinstance(value, int | float)
-            or not math.isfinite(value)
-        ):
-            raise self.fail(key, f"must be a number, not {_kind(value)}")
-        if positive and value <= 0:
-            raise self.fail(key, f"must be > 0, not {value}")
-        if nonneg and value < 0:
-            raise self.fail(key, f"must be >= 0, not {value}")
-        return float(value)
-
-    def integer(self, value: Any, key: Key, lo: int, hi: int) -> int:
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise self.fail(key, f"must be a whole number, not {_kind(value)}")
-        if not lo <= value <= hi:
-            raise self.fail(key, f"must be {lo}..{hi}, not {value}")
-        return value
-
-    def numbers(self, value: Any, key: Key, n: int, what: str) -> list[float]:
-        if not isinstance(value, list) or len(value) != n:
-            raise self.fail(key, f"must be {what}")
-        return [self.number(v, (*key, i)) for i, v in enumerate(value)]
-
-    def string(self, value: Any, key: Key) -> str:
-        if not isinstance(value, str):
-            raise self.fail(key, f"must be a string, not {_kind(value)}")
-        return value
-
-
-def _dotted(key: Key) -> str:
-    out = ""
-    for k in key:
-        out += f"[{k}]" if isinstance(k, int) else (f".{k}" if out else k)
-    return out
-
-
-def _kind(value: Any) -> str:
-    return {dict: "a table", list: "an array", str: "a string", bool: "a boolean"}.get(
-        type(value), type(value).__name__
-    )
-
 
 def load_text(text: str, source: str, default_name: str = "scenario") -> Scenario:
     """Parse and check a scenario; raises ScenarioError naming ``source``, key and line."""
@@ -330,7 +167,7 @@ def load_text(text: str, source: str, default_name: str = "scenario") -> Scenari
         at = re.search(r"at line (\d+)", str(exc))
         where = f"{source}:{at.group(1)}" if at else source
         raise ScenarioError(f"{where}: not valid TOML: {exc}") from None
-    c = _Checker(source, text)
+    c = Checker(source, text)
     c.table(raw, (), _TOP)
     name = c.string(raw.get("name", default_name), ("name",))
     if not re.fullmatch(r"[A-Za-z0-9_.\-]+", name):
@@ -369,7 +206,7 @@ def load_text(text: str, source: str, default_name: str = "scenario") -> Scenari
     return Scenario(**kw)
 
 
-def _robot_part(c: _Checker, raw: dict[str, Any], kw: dict[str, Any]) -> None:
+def _robot_part(c: Checker, raw: dict[str, Any], kw: dict[str, Any]) -> None:
     world = c.table(raw["world"], ("world",), _TABLES["world"])
     if "walls" not in world:
         raise c.fail(("world",), "missing walls = [[x1, y1, x2, y2], ...]")
@@ -445,12 +282,12 @@ def _robot_part(c: _Checker, raw: dict[str, Any], kw: dict[str, Any]) -> None:
 
 
 def _named(
-    c: _Checker,
+    c: Checker,
     raw: dict[str, Any],
     table: str,
     kind: str,
     defaults: Mapping[str, Any],
-    make: Callable[[_Checker, dict[str, Any], Key, Any], Any],
+    make: Callable[[Checker, dict[str, Any], Key, Any], Any],
 ) -> dict[str, Any]:
     given = c.table(raw.get(table, {}), (table,), tuple(defaults))
     out = dict(defaults)
@@ -460,31 +297,31 @@ def _named(
     return out
 
 
-def _pu(c: _Checker, t: dict[str, Any], key: Key, d: PuConfig) -> PuConfig:
+def _pu(c: Checker, t: dict[str, Any], key: Key, d: PuConfig) -> PuConfig:
     return PuConfig(
         pool_bytes=c.integer(t.get("pool_bytes", d.pool_bytes), (*key, "pool_bytes"), 0, 1 << 20),
         clock_mhz=c.number(t.get("clock_mhz", d.clock_mhz), (*key, "clock_mhz"), positive=True),
     )
 
 
-def _link(c: _Checker, t: dict[str, Any], key: Key, d: LinkConfig) -> LinkConfig:
+def _link(c: Checker, t: dict[str, Any], key: Key, d: LinkConfig) -> LinkConfig:
     return LinkConfig(
         per_msg_us=c.integer(t.get("per_msg_us", d.per_msg_us), (*key, "per_msg_us"), 0, 10**9),
         per_byte_us=c.integer(t.get("per_byte_us", d.per_byte_us), (*key, "per_byte_us"), 0, 10**9),
     )
 
 
-def _process(c: _Checker, t: dict[str, Any], key: Key, d: ProcessConfig) -> ProcessConfig:
+def _process(c: Checker, t: dict[str, Any], key: Key, d: ProcessConfig) -> ProcessConfig:
     params = t.get("params", dict(d.params))
     if not isinstance(params, dict):
-        raise c.fail((*key, "params"), f"must be a table, not {_kind(params)}")
+        raise c.fail((*key, "params"), f"must be a table, not {kind(params)}")
     return ProcessConfig(
         priority=c.integer(t.get("priority", d.priority), (*key, "priority"), 0, 255),
         params={**d.params, **params},
     )
 
 
-def _jobs(c: _Checker, raw: dict[str, Any], procs: Mapping[str, ProcessConfig]) -> tuple[Job, ...]:
+def _jobs(c: Checker, raw: dict[str, Any], procs: Mapping[str, ProcessConfig]) -> tuple[Job, ...]:
     rows = raw["jobs"]
     if not isinstance(rows, list):
         raise c.fail(("jobs",), "must be an array of tables [[jobs]]")
