@@ -11,7 +11,11 @@ for about ``--events`` events. Measured, each as a command run from the shell
 * ``yamabico replay LOG --save X.rrd --no-verify``: the replay without the audit;
 * reading alone: ``open_log(LOG).events()`` in this process (the floor).
 
-Goal (issue 5): the replay takes no more than 3x the conversion.
+Goal (issue 5): the replay takes no more than 3x the conversion. Each line
+also gives the processor time of the best run (user + system, every process of
+the command): the replay runs the audit in a second process, so on two idle
+cores its wall time is well under its processor time, and a wall time near the
+processor time says that the machine was busy.
 
     python bench/bench_replay.py [--events 1000000] [--repeat 3] [--log PATH]
 """
@@ -20,6 +24,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import resource
 import subprocess
 import sys
 import tempfile
@@ -55,16 +60,24 @@ def record_ring(path: Path, events: int) -> int:
     return record(scenario, 0, path, duration_us=round(duration_s * 1e6)).events
 
 
-def best(argv: list[str], repeat: int, env: dict[str, str]) -> float:
-    """The best wall time [s] of ``repeat`` runs of a command; fail loudly if it fails."""
-    times = []
+def best(argv: list[str], repeat: int, env: dict[str, str]) -> tuple[float, float]:
+    """The best wall time [s] of ``repeat`` runs of a command and that run's processor time
+    [s]; fail loudly if it fails."""
+    runs = []
     for _ in range(repeat):
+        before = _children_cpu()
         start = time.perf_counter()
         done = subprocess.run(argv, capture_output=True, env=env, check=False)
-        times.append(time.perf_counter() - start)
+        runs.append((time.perf_counter() - start, _children_cpu() - before))
         if done.returncode != 0:
             sys.exit(f"{' '.join(argv)} failed:\n{done.stderr.decode(errors='replace')}")
-    return min(times)
+    return min(runs)
+
+
+def _children_cpu() -> float:
+    """User + system time [s] of the finished child processes (and theirs) so far."""
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
 
 
 def read_only(path: Path, repeat: int) -> float:
@@ -102,14 +115,18 @@ def main() -> None:
         rrd = str(folder / "out.rrd")
         replay = [sys.executable, "-m", "yamabico", "replay", str(log), "--save", rrd, "-q"]
         convert = [rerun_executable(), "mcap", "convert", str(log), "-o", rrd]
-        t_convert = best(convert, args.repeat, env)
-        t_replay = best(replay, args.repeat, env)
-        t_fast = best([*replay, "--no-verify"], args.repeat, env)
+        t_convert, cpu_convert = best(convert, args.repeat, env)
+        t_replay, cpu_replay = best(replay, args.repeat, env)
+        t_fast, cpu_fast = best([*replay, "--no-verify"], args.repeat, env)
         t_read = read_only(log, args.repeat)
-        print(f"rerun mcap convert          {t_convert:7.2f} s")
-        print(f"yamabico replay             {t_replay:7.2f} s   {t_replay / t_convert:5.2f}x")
-        print(f"yamabico replay --no-verify {t_fast:7.2f} s   {t_fast / t_convert:5.2f}x")
-        print(f"reading the events only     {t_read:7.2f} s   {t_read / t_convert:5.2f}x")
+        print(f"{'':28s}{'wall':>9s}  {'ratio':>6s}  {'cpu':>7s}")
+        print(f"rerun mcap convert          {t_convert:7.2f} s  {'':6s}  {cpu_convert:5.2f} s")
+        for label, t, cpu in (
+            ("yamabico replay", t_replay, cpu_replay),
+            ("yamabico replay --no-verify", t_fast, cpu_fast),
+        ):
+            print(f"{label:28s}{t:7.2f} s  {t / t_convert:5.2f}x  {cpu:5.2f} s")
+        print(f"reading the events only     {t_read:7.2f} s  {t_read / t_convert:5.2f}x")
         print(f"goal: replay <= 3x convert: {'met' if t_replay <= 3 * t_convert else 'NOT met'}")
 
 

@@ -7,6 +7,11 @@ that reads the file by itself meanwhile (:class:`Background`): on a machine
 with two cores it then costs (almost) no time of the replay. The results are
 the same as in-process (both are pure functions of the events); if the second
 process cannot start or fails, the work is done here after the pass.
+
+The graph, when built from the replay's own pass, is fed only the kinds of
+event it reads (:data:`GRAPH_KINDS`) and the pass's first and last events, for
+the run's time span; the verifier is fed every event. The verifier and networkx
+are imported on first use, so that the second process starts quickly.
 """
 
 from __future__ import annotations
@@ -17,19 +22,33 @@ import subprocess
 import sys
 import tempfile
 from collections.abc import Iterable, Iterator
-from typing import IO, Any, Final
-
-import networkx as nx
+from itertools import chain, islice
+from typing import IO, TYPE_CHECKING, Any, Final, cast, get_args
 
 from yamabico.errors import YamabicoError
+from yamabico.trace import events as ev
 from yamabico.trace.events import Event
-from yamabico.trace.reader import open_log
-from yamabico.verify import Report, build_graph, verify
+from yamabico.trace.reader import LogReader, open_log
+
+if TYPE_CHECKING:
+    import networkx as nx
+
+    from yamabico.verify import Checker, Report
 
 VERIFY: Final = "verify"
 GRAPH: Final = "graph"
+#: Both: the report and the graph, from one read of the log.
+AUDIT: Final = "audit"
 #: The module the second process runs (``python -m``).
 WORKER: Final = "yamabico.replay.worker"
+
+#: The kinds of event :func:`yamabico.verify.build_graph` reads (besides the first
+#: and last event's time): processes, running time, messages and their latency.
+GRAPH_KINDS: Final = frozenset({ev.Proc, ev.State, ev.MsgSend, ev.MsgReceive, ev.Fault, ev.RunEnd})
+#: Every kind of event: what the verifier reads.
+ALL_KINDS: Final = frozenset(get_args(Event))
+#: Events the second process hands over at a time.
+BATCH: Final = 4096
 
 
 def until_failure(events: Iterable[Event]) -> Iterator[Event]:
@@ -40,24 +59,71 @@ def until_failure(events: Iterable[Event]) -> Iterator[Event]:
         return
 
 
+def _events(log: LogReader) -> Iterator[Event]:
+    """The events of a log: its records of no channel (read a little faster than ``events``)."""
+    return cast(Iterator[Event], log.records(()))
+
+
 def verify_file(path: str, window_ms: int) -> Report:
     """Audit a log file up to where it can be read."""
+    from yamabico.verify import verify
+
     with open_log(path) as log:
-        return verify(until_failure(log.events()), window_ms=window_ms)
+        return verify(until_failure(_events(log)), window_ms=window_ms)
 
 
 def graph_file(path: str) -> nx.MultiDiGraph:
     """The process/message graph of a log file, up to where it can be read."""
+    from yamabico.verify import build_graph
+
     with open_log(path) as log:
-        return build_graph(until_failure(log.events()))
+        return build_graph(until_failure(_events(log)))
+
+
+def audit_file(path: str, window_ms: int) -> tuple[Report, nx.MultiDiGraph]:
+    """The report and the graph of a log file, up to where it can be read, in one pass.
+
+    The same as :func:`verify_file` and :func:`graph_file`: the verifier's
+    :class:`~yamabico.verify.Checker` takes the events batch by batch (as
+    :func:`yamabico.verify.verify` feeds it) while the graph builder reads them.
+    """
+    from yamabico.verify import Checker, build_graph
+
+    checker = Checker(window_ms=window_ms)
+    with open_log(path) as log:
+        g = build_graph(chain.from_iterable(_fed(checker, until_failure(_events(log)))))
+    report = checker.report()
+    if not report.complete and report.problem is None:
+        report.problem = "the log does not end with run_end"  # as verify() says it
+    return report, g
+
+
+def _fed(checker: Checker, events: Iterable[Event]) -> Iterator[list[Event]]:
+    """Feed ``events`` to ``checker``; yield those :func:`build_graph` reads, in batches."""
+    it = iter(events)
+    first: Event | None = None
+    last: Event | None = None
+    while batch := list(islice(it, BATCH)):
+        checker.feed(batch)
+        kept = [e for e in batch if type(e) in GRAPH_KINDS]
+        if first is None:
+            first = batch[0]
+            if type(first) not in GRAPH_KINDS:
+                kept.insert(0, first)  # the start of the run
+        last = batch[-1]
+        yield kept
+    if last is not None and last is not first and type(last) not in GRAPH_KINDS:
+        yield [last]  # the end of the run
 
 
 def run_job(job: str, path: str, window_ms: int) -> Any:
-    """Do one job of the second process: ``verify`` or ``graph``."""
+    """Do one job of the second process: ``verify``, ``graph`` or ``audit`` (both)."""
     if job == VERIFY:
         return verify_file(path, window_ms)
     if job == GRAPH:
         return graph_file(path)
+    if job == AUDIT:
+        return audit_file(path, window_ms)
     raise ValueError(f"unknown audit job {job!r}")
 
 

@@ -1,8 +1,10 @@
 """Columnar output: rows gathered per entity and sent to Rerun in batches.
 
 Discussion: a million events must not become a million ``log`` calls. Each
-entity's rows are appended as tuples to a plain list (the cheapest thing Python
-does) and sent as one ``send_columns`` batch per entity every so many events
+entity's rows are appended, value after value, to one flat list (``extend`` of a
+short tuple: the cheapest thing Python does, and the columns are then slices of
+that list, cut in C without touching each row) and sent as one ``send_columns``
+batch per entity every so many events
 (:mod:`yamabico.replay.timeline` decides how many: memory is bounded by those
 events' rows, whatever the length of the log), with two columnar time indexes:
 ``sim_time`` (a duration timeline of virtual time) and ``seq`` (a sequence
@@ -16,10 +18,10 @@ blueprint can name every PU; static data logged before that is queued.
 from __future__ import annotations
 
 from collections.abc import Callable, Iterable, Sequence
-from operator import itemgetter
 from typing import Any, Final
 
 import numpy as np
+import pyarrow as pa  # (ships with rerun-sdk)
 import rerun as rr
 
 SIM_TIME: Final = "sim_time"
@@ -81,34 +83,49 @@ class Recorder:
 class Track:
     """The rows of one entity, kept until a batch is full.
 
-    A row is a tuple ``(t_us, seq, value, ...)``; hot paths append to :attr:`rows`
-    directly, and the pass has the :class:`Recorder` send them every so many events.
-    The builder gets the value columns (one list per value of the row).
+    A row is ``(t_us, seq, value, ...)``, of :attr:`width` values, stored one after
+    the other in :attr:`flat`; hot paths extend it directly
+    (``track.flat.extend((t, seq, v))``), and the pass has the :class:`Recorder`
+    send them every so many events. The builder gets the value columns (one list
+    per value of the row).
     """
 
-    __slots__ = ("_build", "_recorder", "entity", "rows", "rows_sent")
+    __slots__ = ("_build", "_recorder", "entity", "flat", "rows_sent", "width")
 
-    def __init__(self, recorder: Recorder, entity: str, build: ColumnBuilder) -> None:
+    def __init__(
+        self, recorder: Recorder, entity: str, build: ColumnBuilder, width: int = 0
+    ) -> None:
         self.entity = entity
         self._recorder = recorder
         self._build = build
-        self.rows: list[tuple[Any, ...]] = []
+        self.width = width  # values per row; 0: taken from the first row added
+        self.flat: list[Any] = []
         self.rows_sent = 0
         recorder.tracks.append(self)
 
+    @property
+    def rows(self) -> list[tuple[Any, ...]]:
+        """The rows gathered so far, as tuples."""
+        w = self.width
+        if not w:
+            return []
+        return list(zip(*(self.flat[i::w] for i in range(w)), strict=True))
+
     def add(self, row: tuple[Any, ...]) -> None:
         """Append one row ``(t_us, seq, value, ...)``."""
-        self.rows.append(row)
+        if not self.width:
+            self.width = len(row)
+        self.flat.extend(row)
 
     def flush(self) -> None:
         """Send the rows gathered so far."""
-        rows = self.rows
-        if not rows:
+        flat = self.flat
+        if not flat:
             return
-        # One C-level pass per column: several times faster than ``zip(*rows)``.
-        t_us, seq, *values = [list(map(itemgetter(i), rows)) for i in range(len(rows[0]))]
-        self.rows_sent += len(rows)
-        rows.clear()  # in place: hot paths may hold ``rows.append``
+        w = self.width
+        t_us, seq, *values = [flat[i::w] for i in range(w)]
+        self.rows_sent += len(t_us)
+        flat.clear()  # in place: hot paths may hold ``flat.extend``
         self._recorder.send(self.entity, t_us, seq, self._build(values))
 
 
@@ -117,6 +134,11 @@ def scalars(values: list[list[Any]]) -> list[Any]:
     return list(rr.Scalars.columns(scalars=np.asarray(values[0], dtype=np.float64)))
 
 
+def utf8(texts: list[str]) -> pa.Array:
+    """A column of strings as Arrow, at once (Rerun's own conversion goes string by string)."""
+    return pa.array(texts, type=pa.utf8())
+
+
 def text_log(values: list[list[Any]]) -> list[Any]:
     """Columns of a text log whose rows hold ``text, level``."""
-    return list(rr.TextLog.columns(text=values[0], level=values[1]))
+    return list(rr.TextLog.columns(text=utf8(values[0]), level=utf8(values[1])))

@@ -2,35 +2,42 @@
 
 Discussion: the core works on an *event source*, a function returning a fresh
 iterator of events (``log.events`` for a file, ``lambda: iter(events)`` for an
-in-memory trace), and an iterable of ``(topic, t_us, obj)`` channel messages,
-so that files and tests share one code path. The pass turns every event into
-rows (:class:`~yamabico.replay.timeline.Timeline`). The verifier's report and
-graph come from :mod:`yamabico.replay.audit`: for a file, from a second process
-reading the file at the same time; in memory, one of them consumes the very
-events of the pass and the other takes a second pass.
+in-memory trace), and the run's ``(topic, t_us, obj)`` channel messages, or on
+one stream of both in file order (``log.records``, which reads a file once), so
+that files and tests share one code path. The pass turns every event into rows
+(:class:`~yamabico.replay.timeline.Timeline`). The verifier's report and graph
+come from :mod:`yamabico.replay.audit`: for a file, from a second process that
+reads the file at the same time (on two cores the audit then costs the replay
+little); in memory, the verifier consumes the very events of the pass and the
+graph takes a second pass.
+
+The heavy modules (Rerun, networkx, the verifier) are imported when a replay
+starts, not with this module: ``yamabico replay`` starts the second process
+first, so that it reads the log while this one is still importing them.
 """
 
 from __future__ import annotations
 
+import functools
+import gc
 import os
 import uuid
-from collections import deque
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
-from typing import Final
+from itertools import chain
+from typing import TYPE_CHECKING, Final
 
-import networkx as nx
-import rerun as rr
-
-from yamabico.replay import graph, violations, world
-from yamabico.replay.audit import GRAPH, VERIFY, Background, until_failure
-from yamabico.replay.blueprint import default_blueprint
-from yamabico.replay.columns import Recorder
-from yamabico.replay.sink import Target
-from yamabico.replay.timeline import ChannelMessage, Timeline
+from yamabico.replay import audit
 from yamabico.trace.events import Event
 from yamabico.trace.reader import open_log
-from yamabico.verify import Report, build_graph, verify
+
+if TYPE_CHECKING:
+    import networkx as nx
+
+    from yamabico.replay.sink import Target
+    from yamabico.replay.timeline import ChannelMessage, Record
+    from yamabico.verify import Report
 
 APPLICATION_ID: Final = "yamabico"
 
@@ -70,6 +77,7 @@ def replay_events(
     problem: Callable[[], str | None] | None = None,
     report_from: Callable[[], Report] | None = None,
     graph_from: Callable[[], nx.MultiDiGraph] | None = None,
+    records: Iterable[Record] | None = None,
 ) -> ReplayResult:
     """Replay a run into ``target``.
 
@@ -85,7 +93,18 @@ def replay_events(
         report_from: the verifier's report, computed elsewhere (a second process);
             by default the verifier reads the pass's own events.
         graph_from: the graph, computed elsewhere; by default from ``source`` here.
+        records: the events and the messages in one stream, in the order written
+            (``LogReader.records``); when given, the pass reads it instead of
+            ``source()`` and ``channels``.
     """
+    import rerun as rr
+
+    from yamabico.replay import graph, violations
+    from yamabico.replay.blueprint import default_blueprint
+    from yamabico.replay.columns import Recorder
+    from yamabico.replay.timeline import Timeline
+    from yamabico.verify import build_graph, verify
+
     rec = rr.RecordingStream(APPLICATION_ID, recording_id=recording_id(name, seed))
     timeline: Timeline
 
@@ -95,23 +114,28 @@ def replay_events(
 
     recorder = Recorder(rec, attach)
     timeline = Timeline(recorder, window_us=window_ms * 1000)
+    stream = timeline.merge(source(), channels) if records is None else records
     try:
-        tap = timeline.tap(source(), channels)
-        report: Report | None = None
-        if check and report_from is not None:
-            g = build_graph(tap)
-            report = report_from()
-        elif check:
-            report = verify(tap, window_ms=window_ms)
-            g = graph_from() if graph_from is not None else build_graph(until_failure(source()))
-        elif graph_from is not None:
-            deque(tap, maxlen=0)
-            g = graph_from()
-        else:
-            g = build_graph(tap)
-        if timeline.problem is None and problem is not None:
-            timeline.problem = problem()
-        timeline.finish()
+        with _collector_paused():
+            report: Report | None = None
+            if check and report_from is None:  # the verifier reads the pass's own events
+                report = verify(
+                    chain.from_iterable(timeline.tap(stream, audit.ALL_KINDS)), window_ms=window_ms
+                )
+                if graph_from is None:
+                    g = build_graph(audit.until_failure(source()))
+            elif graph_from is None:  # the graph is built from the pass's own events
+                g = build_graph(chain.from_iterable(timeline.tap(stream, audit.GRAPH_KINDS)))
+            else:
+                for _ in timeline.tap(stream):
+                    pass
+            if check and report_from is not None:
+                report = report_from()
+            if graph_from is not None:
+                g = graph_from()
+            if timeline.problem is None and problem is not None:
+                timeline.problem = problem()
+            timeline.finish()
         if report is not None and timeline.problem is not None:
             report.complete = False
             report.problem = timeline.problem
@@ -151,27 +175,60 @@ def replay_log(
     """Replay a recorded log; raises ``NotALogError`` when it cannot be read as one.
 
     With ``parallel`` a second process reads the log meanwhile, for the verifier's
-    report (or, with ``check=False``, its graph).
+    report (or, with ``check=False``, its graph); it is started before anything
+    heavy is imported here.
     """
     log = open_log(path)
     background = None
     if parallel:
-        background = Background(VERIFY if check else GRAPH, path, window_ms=window_ms)
+        job = audit.AUDIT if check else audit.GRAPH
+        background = audit.Background(job, path, window_ms=window_ms)
     try:
+        with _collector_paused():  # (importing Rerun makes many objects, no garbage)
+            from yamabico.replay import world
+
+        report_from: Callable[[], Report] | None = None
+        graph_from: Callable[[], nx.MultiDiGraph] | None = None
+        if background is not None:
+            got = background.result
+            if check:
+                both = functools.cache(got)  # (report, graph)
+                report_from, graph_from = (lambda: both()[0]), (lambda: both()[1])
+            else:
+                graph_from = got
         meta = log.metadata
         return replay_events(
             log.events,
-            log.channel_messages(list(world.TOPICS)),
+            (),
             target,
             check=check,
             window_ms=window_ms,
             name=meta.get("scenario") or os.path.basename(os.fspath(path)),
             seed=meta.get("seed"),
             problem=lambda: None if log.complete else log.problem,
-            report_from=background.result if background is not None and check else None,
-            graph_from=background.result if background is not None and not check else None,
+            report_from=report_from,
+            graph_from=graph_from,
+            records=log.records(world.TOPICS),
         )
     finally:
         if background is not None:
             background.close()
         log.close()
+
+
+@contextmanager
+def _collector_paused() -> Iterator[None]:
+    """Pause the cyclic garbage collector during the pass.
+
+    The pass allocates millions of small objects (events, rows) that hold no
+    reference cycles; with the collector on, its full collections walk every row
+    still waiting to be sent, again and again (a third of the pass's time). The
+    collector is as it was afterwards.
+    """
+    enabled = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if enabled:
+            gc.enable()

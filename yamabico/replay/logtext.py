@@ -18,9 +18,12 @@ from __future__ import annotations
 
 from typing import Any, Final
 
+import msgspec
+
 from yamabico.replay import protocol
 from yamabico.replay.columns import Recorder, Track, text_log
 from yamabico.replay.names import ProcessTable
+from yamabico.replay.protocol import describe
 from yamabico.trace.events import (
     OK,
     Fault,
@@ -48,6 +51,8 @@ MAX_PENDING: Final = 100_000
 #: Distinct (sender, receiver, key) whose names are kept for reuse.
 MAX_ROUTES: Final = 65_536
 
+_encode = msgspec.json.encode
+
 
 class RcsLog:
     """Builds the ``/rcs/log`` lines, one streaming pass over the events."""
@@ -56,12 +61,16 @@ class RcsLog:
         self._procs = procs
         self._label = procs.label
         self._labels = procs.labels
-        self.track = Track(recorder, LOG_ENTITY, text_log)
-        self._add = self.track.rows.append
+        self.track = Track(recorder, LOG_ENTITY, text_log, 4)
+        self._add = self.track.flat.extend
         # msg id -> (sender label, the message in the paper's notation)
         self._pending: dict[int, tuple[str, str]] = {}
-        # (src pu, src pid, dst pu, dst pid, key) -> (sender, receiver, meaning)
+        # (src pu, src pid, dst pu, dst pid, key) -> (sender, start of the line, meaning)
         self._routes: dict[tuple[str, int, str, int, int | None], tuple[str, str, str | None]] = {}
+        # (pu, pid) -> the line of its wait SVC
+        self._waits: dict[tuple[str, int], str] = {}
+        # (pu, pid, svc, status, args as JSON) -> (line, level) of other SVCs
+        self._svcs: dict[tuple[str, int, str, str, bytes], tuple[str, str]] = {}
         self._boot: list[Proc] = []
 
     def line(self, t_us: int, seq: int, text: str, level: str = INFO) -> None:
@@ -71,6 +80,8 @@ class RcsLog:
     def on_proc(self, ev: Proc) -> None:
         """A process exists: its line waits for the end of boot, to name its children."""
         self._boot.append(ev)
+        self._waits.clear()  # a proc event after boot may name a process seen already
+        self._svcs.clear()
 
     def boot_done(self) -> None:
         """Write the lines of the processes declared so far (every name is known now)."""
@@ -88,17 +99,32 @@ class RcsLog:
         """An SVC as it took effect."""
         svc, status = ev.svc, ev.status
         if status == OK:
+            if svc == "wait":  # the commonest SVC: no arguments to show, one line per process
+                address = (ev.pu, ev.pid)
+                text = self._waits.get(address)
+                if text is None:
+                    text = self._waits[address] = f"{self._label(ev.pu, ev.pid)} wait"
+                self._add((ev.t, ev.seq, text, INFO))
+                return
             if svc == "send":
                 return  # written at its msg_send, which carries the bytes
-            if svc == "wait":  # the commonest SVC: no arguments to show
-                who = self._labels.get((ev.pu, ev.pid)) or self._label(ev.pu, ev.pid)
-                self._add((ev.t, ev.seq, f"{who} wait", INFO))
-                return
-        text = f"{self._label(ev.pu, ev.pid)} {svc}{_svc_args(self._procs, ev.pu, svc, ev.args)}"
-        if status != OK:
-            self._add((ev.t, ev.seq, f"{text} failed: {status}", WARN))
-        else:
-            self._add((ev.t, ev.seq, text, INFO))
+        # Most SVCs repeat with the same arguments (compute 300 us, alarm, io): their
+        # lines are kept (as the same string objects, which Arrow converts faster).
+        key: tuple[str, int, str, str, bytes] | None
+        try:  # (the arguments as JSON: 1, 1.0 and true are different lines)
+            key = (ev.pu, ev.pid, svc, status, _encode(ev.args))
+        except TypeError:  # an argument JSON cannot hold (an in-memory trace)
+            key = None
+        line = self._svcs.get(key) if key is not None else None
+        if line is None:
+            text = f"{self._label(ev.pu, ev.pid)} {svc}"
+            text += _svc_args(self._procs, ev.pu, svc, ev.args)
+            line = (f"{text} failed: {status}", WARN) if status != OK else (text, INFO)
+            if key is not None:
+                if len(self._svcs) >= MAX_ROUTES:
+                    self._svcs.clear()
+                self._svcs[key] = line
+        self._add((ev.t, ev.seq, *line))
 
     def on_send(self, ev: MsgSend) -> None:
         """A message created: the paper's ``send``."""
@@ -108,22 +134,24 @@ class RcsLog:
             if len(self._routes) >= MAX_ROUTES:
                 self._routes.clear()
             known = self._routes[route] = self._route(ev)
-        sender, receiver, meaning = known
-        message = protocol.describe(ev.data, ev.key, meaning)
+        sender, head, meaning = known
+        message = describe(ev.data, ev.key, meaning)
         pending = self._pending
         pending[ev.msg] = (sender, message)
         if len(pending) > MAX_PENDING:
             del pending[next(iter(pending))]
-        self._add((ev.t, ev.seq, f"{sender} send → {receiver} {message}", INFO))
+        self._add((ev.t, ev.seq, head + message, INFO))
 
     def _route(self, ev: MsgSend) -> tuple[str, str, str | None]:
-        """``(sender, receiver, meaning)`` of a sender, receiver and key (cached: they repeat)."""
+        """``(sender, "sender send → receiver ", meaning)`` of a sender, receiver and key
+        (cached: they repeat)."""
         procs = self._procs
         src, dst = (ev.src_pu, ev.src_pid), (ev.dst_pu, ev.dst_pid)
         meaning = protocol.label(
             procs.names.get(src), procs.names.get(dst), ev.key, procs.relation(src, dst)
         )
-        return procs.label(*src), procs.label(*dst), meaning
+        sender = procs.label(*src)
+        return sender, f"{sender} send → {procs.label(*dst)} ", meaning
 
     def on_deliver(self, ev: MsgDeliver) -> None:
         """A message queued for its receiver."""

@@ -25,7 +25,7 @@ from typing import Any, Final
 import numpy as np
 import rerun as rr
 
-from yamabico.replay.columns import Recorder, Track, scalars
+from yamabico.replay.columns import Recorder, Track, scalars, utf8
 from yamabico.replay.names import ProcessTable, pu_entity
 from yamabico.trace.events import (
     ACTIVE,
@@ -52,21 +52,36 @@ STATE_COLORS: Final = {
 #: Occupancy samples per window.
 SAMPLES_PER_WINDOW: Final = 10
 
+_level = LEVELS.get
+_NAN: Final = float("nan")
+
 
 def _state_columns(values: list[list[Any]]) -> list[Any]:
     levels = np.asarray(values[1], dtype=np.float64)
-    return [*rr.StateChange.columns(state=values[0]), *rr.Scalars.columns(scalars=levels)]
+    return [*rr.StateChange.columns(state=utf8(values[0])), *rr.Scalars.columns(scalars=levels)]
 
 
 class _PU:
     """Busy time and pool use of one PU, as the trace tells them."""
 
-    __slots__ = ("buffers", "busy_us", "history", "occupancy", "running", "since_us", "used")
+    __slots__ = (
+        "buffers",
+        "buffers_add",
+        "busy_us",
+        "history",
+        "occupancy",
+        "occupancy_add",
+        "running",
+        "since_us",
+        "used",
+    )
 
     def __init__(self, recorder: Recorder, pu: str, history: int) -> None:
         base = pu_entity(pu)
-        self.occupancy = Track(recorder, f"{base}/occupancy", scalars)
-        self.buffers = Track(recorder, f"{base}/buffers", scalars)
+        self.occupancy = Track(recorder, f"{base}/occupancy", scalars, 3)
+        self.buffers = Track(recorder, f"{base}/buffers", scalars, 3)
+        self.buffers_add = self.buffers.flat.extend
+        self.occupancy_add = self.occupancy.flat.extend
         self.busy_us = 0  # busy time up to since_us
         self.since_us = 0
         self.running = 0  # processes the trace says are running (1 when the rules hold)
@@ -96,7 +111,7 @@ class _Proc:
 
     def __init__(self, pu: _PU, track: Track) -> None:
         self.pu = pu
-        self.add = track.rows.append
+        self.add = track.flat.extend
         self.state: str | None = None
 
 
@@ -125,16 +140,16 @@ class RcsTracks:
         """A state transition: the lane, the level and the PU's busy time."""
         p = self._proc.get((ev.pu, ev.pid)) or self._get(ev.pu, ev.pid)
         before = p.state
-        if before == FAULT:
-            return  # "never scheduled again": a later transition is the verifier's business
         to = ev.to
         if before == RUNNING:
             if to != RUNNING:
                 p.pu.stop(ev.t)
+        elif before == FAULT:
+            return  # "never scheduled again": a later transition is the verifier's business
         elif to == RUNNING:
             p.pu.start(ev.t)
         p.state = to
-        p.add((ev.t, ev.seq, to, LEVELS.get(to, np.nan)))
+        p.add((ev.t, ev.seq, to, _level(to, _NAN)))
 
     def on_fault(self, ev: Fault) -> None:
         """A faulted process leaves the processor for good."""
@@ -147,9 +162,10 @@ class RcsTracks:
     def on_buf_alloc(self, ev: BufAlloc) -> None:
         """Bytes taken from the PU's pool."""
         pu = self._pus.get(ev.pu) or self._pu(ev.pu)
-        self._bufs[ev.buf] = (pu, ev.size)
-        pu.used += ev.size
-        pu.buffers.rows.append((ev.t, ev.seq, pu.used))
+        size = ev.size
+        self._bufs[ev.buf] = (pu, size)
+        used = pu.used = pu.used + size
+        pu.buffers_add((ev.t, ev.seq, used))
 
     def on_buf_free(self, ev: BufFree) -> None:
         """Bytes given back to the pool they came from."""
@@ -157,8 +173,8 @@ class RcsTracks:
         if held is None:
             return  # a free of an unknown buffer: buffers-freed reports it
         pu = held[0]
-        pu.used -= held[1]
-        pu.buffers.rows.append((ev.t, ev.seq, pu.used))
+        used = pu.used = pu.used - held[1]
+        pu.buffers_add((ev.t, ev.seq, used))
 
     # -- occupancy -----------------------------------------------------------------
 
@@ -166,9 +182,11 @@ class RcsTracks:
         """Emit the occupancy samples due at or before ``t_us`` (``seq``: the last event)."""
         step = self.step_us
         ts = self.next_sample_us
+        pus = self._pus.values()
+        sample = self._sample
         while ts <= t_us:
-            for pu in self._pus.values():
-                self._sample(pu, ts, seq)
+            for pu in pus:
+                sample(pu, ts, seq)
             ts += step
         self.next_sample_us = ts
 
@@ -180,12 +198,14 @@ class RcsTracks:
             for pu in self._pus.values():
                 self._sample(pu, t_end_us, seq)
 
-    def _sample(self, pu: _PU, ts: int, seq: int) -> None:
+    @staticmethod
+    def _sample(pu: _PU, ts: int, seq: int) -> None:
         busy = pu.busy_at(ts)
-        t0, busy0 = pu.history[0]
+        history = pu.history
+        t0, busy0 = history[0]
         span = ts - t0
-        pu.occupancy.rows.append((ts, seq, (busy - busy0) / span if span > 0 else 0.0))
-        pu.history.append((ts, busy))
+        pu.occupancy_add((ts, seq, (busy - busy0) / span if span > 0 else 0.0))
+        history.append((ts, busy))
 
     # -- tracks --------------------------------------------------------------------
 
@@ -202,7 +222,7 @@ class RcsTracks:
         if p is None:
             entity = f"{self._procs.entity(pu, pid)}/state"
             p = self._proc[address] = _Proc(
-                self._pu(pu), Track(self._recorder, entity, _state_columns)
+                self._pu(pu), Track(self._recorder, entity, _state_columns, 4)
             )
             self._recorder.log_static(
                 entity,

@@ -27,13 +27,14 @@ import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import IO, Final, Protocol
+from typing import IO, TYPE_CHECKING, Final, Protocol
 from urllib.parse import quote, urlsplit
 
-import rerun as rr
-import rerun.blueprint as rrb
-
 from yamabico.errors import YamabicoError
+
+if TYPE_CHECKING:  # imported by the replay itself (yamabico.replay.core): not needed to plan
+    import rerun as rr
+    import rerun.blueprint as rrb
 
 LOCALHOST: Final = "127.0.0.1"
 #: The port of the native viewer (Rerun's default, so a running viewer is reused).
@@ -95,6 +96,8 @@ class StreamTarget:
 
     def attach(self, rec: rr.RecordingStream, blueprint: rrb.Blueprint) -> None:
         """Start the viewer if asked, then connect."""
+        import rerun as rr
+
         if self.spawn:
             start_viewer(SPAWN_PORT, executable=self.executable)
         else:

@@ -1,12 +1,21 @@
 """The one streaming pass: kernel events and ``/sim/*`` messages merged on one clock.
 
-Discussion: the events (in ``seq`` order) and the simulator's messages (in time
-order) are two streams of one run. They are merged by virtual time: a message
-at ``t`` is taken after every event with a time up to ``t``, and its rows carry
-the ``seq`` of the last such event, so that stepping through ``seq`` moves the
-robot with the kernel. The pass is a generator that yields each event once it
-has been turned into rows, so a consumer (the verifier, the graph builder) audits
-the very same pass: the log is read once, in constant memory.
+Discussion: the pass reads one stream of *records*, kernel events and the
+simulator's ``(topic, t_us, obj)`` messages, in the order they were written
+(:meth:`yamabico.trace.reader.LogReader.records`: the file is read once; or
+:func:`merge` of an in-memory trace and its messages). Events and messages are
+merged by virtual time: a message at ``t`` is taken after every event with a
+time up to ``t``, and its rows carry the ``seq`` of the last such event, so that
+stepping through ``seq`` moves the robot with the kernel. A message is therefore
+held back until the first event later than it (the simulator writes its message
+of time ``t`` among the kernel's events of time ``t``); messages are taken in the
+order written, and one written after later events goes with the next event.
+
+The pass is a generator: every so many events it sends the rows gathered so far
+and yields the events of the kinds its consumer asked for (the verifier wants
+all of them, the graph builder a few), so that a consumer audits the very same
+pass, in constant memory. Handing over lists rather than one event at a time
+keeps the loop free of a generator switch per event.
 
 A source that fails in the middle (a truncated or corrupt log) ends the pass
 there: what was read is replayed, and :attr:`Timeline.problem` says why it stopped.
@@ -14,8 +23,8 @@ there: what was read is replayed, and :attr:`Timeline.problem` says why it stopp
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterable, Iterator
-from typing import Any, Final
+from collections.abc import Callable, Collection, Iterable, Iterator
+from typing import Any, Final, TypeAlias, cast
 
 import msgspec
 
@@ -43,10 +52,14 @@ from yamabico.trace.events import (
 
 #: One message of a ``/sim/*`` channel: (topic, t_us, decoded JSON object).
 ChannelMessage = tuple[str, int, Any]
+#: What the pass reads: a kernel event or a channel message.
+Record: TypeAlias = Event | ChannelMessage
 
 #: Every track's rows are sent every 2**16 events (a mask of the event count), so
 #: memory is bounded by that many events' rows whatever the length of the log.
 _CHECK_EVERY: Final = (1 << 16) - 1
+#: Later than any virtual time.
+_NEVER: Final = 1 << 63
 
 
 class Timeline:
@@ -84,36 +97,66 @@ class Timeline:
         )
         self._table[Proc] = self._on_proc
 
-    def tap(self, events: Iterable[Event], channels: Iterable[ChannelMessage]) -> Iterator[Event]:
-        """Record every event and message; yield each event after recording it."""
-        chan = self._guard_channels(channels)
-        pending = next(chan, None)
+    def tap(self, records: Iterable[Record], keep: Collection[type] = ()) -> Iterator[list[Event]]:
+        """Record every event and message; yield, in batches, the events of the kinds in ``keep``.
+
+        The first and the last event are yielded whatever their kind, so that a
+        consumer of a few kinds still sees when the run starts and ends.
+        """
         table = self._table
         rcs = self.rcs
-        next_sample = rcs.next_sample_us
+        pending: list[ChannelMessage] = []  # messages waiting for a later event
+        kept: list[Event] = []
         last: Event | None = None
-        seq = 0
+        due = -_NEVER  # the time from which an event has more to do than its handler
         count = 0
+        mask = _CHECK_EVERY
+        more = iter(records).__next__
         try:
-            for ev in self._guard(events):
+            while True:
+                try:
+                    rec = more()
+                except StopIteration:
+                    break
+                except YamabicoError as exc:
+                    self.problem = str(exc)
+                    break
+                kind = type(rec)
+                if kind is tuple:
+                    msg = cast(ChannelMessage, rec)
+                    pending.append(msg)  # (taken in the order written, at the next event)
+                    if msg[1] < due:
+                        due = msg[1] + 1
+                    continue
+                ev: Any = rec
                 t = ev.t
-                if t >= next_sample:
-                    rcs.sample_until(t, seq)
-                    next_sample = rcs.next_sample_us
-                if pending is not None and pending[1] < t:
-                    pending = self._messages_before(chan, pending, t, seq)
-                table[type(ev)](ev)
-                seq = ev.seq
+                if t >= due:
+                    if last is None and kind not in keep:
+                        kept.append(ev)  # the first event, whatever its kind
+                    if t >= rcs.next_sample_us:
+                        rcs.sample_until(t, last.seq if last is not None else 0)
+                    if pending and pending[0][1] < t:
+                        self._take(pending, t, last)
+                    due = rcs.next_sample_us
+                    if pending and pending[0][1] < due:
+                        due = pending[0][1] + 1
+                table[kind](ev)
                 last = ev
                 count += 1
-                if not count & _CHECK_EVERY:
+                if kind in keep:
+                    kept.append(ev)
+                if not count & mask:
                     self.recorder.flush_all()
-                yield ev
+                    batch, kept = kept, []
+                    yield batch
         finally:
             self.events += count
             self.last = last
-        while pending is not None:  # the simulator's messages after the last event
-            pending = self._messages_before(chan, pending, 2**63, seq)
+        self._take(pending, _NEVER, last)  # the simulator's messages after the last event
+        if last is not None and count > 1 and type(last) not in keep:
+            kept.append(last)
+        if kept:
+            yield kept
 
     def finish(self) -> None:
         """Close the pass: the last samples, a warning if the log is cut short, send all."""
@@ -132,6 +175,33 @@ class Timeline:
             )
         self.rcs.finish(t_end, seq)
         self.recorder.flush_all()
+
+    def merge(
+        self, events: Iterable[Event], channels: Iterable[ChannelMessage]
+    ) -> Iterator[Record]:
+        """One stream of ``events`` (in ``seq`` order) and ``channels`` (in time order).
+
+        Each message comes before the first event later than it. When the channels
+        fail, the events go on (:attr:`problem` says why the messages stopped); when
+        the events fail, the messages left come first, then the failure.
+        """
+        chan = self._guard_channels(channels)
+        pending = next(chan, None)
+        try:
+            for ev in events:
+                t = ev.t
+                while pending is not None and pending[1] < t:
+                    yield pending
+                    pending = next(chan, None)
+                yield ev
+        except YamabicoError:
+            while pending is not None:
+                yield pending
+                pending = next(chan, None)
+            raise
+        while pending is not None:
+            yield pending
+            pending = next(chan, None)
 
     # -- handlers shared by several tracks ------------------------------------------
 
@@ -157,26 +227,18 @@ class Timeline:
 
     # -- the channels ------------------------------------------------------------------
 
-    def _messages_before(
-        self, chan: Iterator[ChannelMessage], pending: ChannelMessage | None, t: int, seq: int
-    ) -> ChannelMessage | None:
-        """Take the messages earlier than ``t``; return the first one not taken."""
-        world = self.world
-        while pending is not None and pending[1] < t:
-            topic, t_us, obj = pending
-            if not isinstance(obj, dict):
-                obj = _builtins(obj)
-            world.on_message(topic, t_us, seq, obj)
-            self.messages += 1
-            pending = next(chan, None)
-        return pending
-
-    def _guard(self, events: Iterable[Event]) -> Iterator[Event]:
-        """The events, ending quietly (with :attr:`problem` set) where the source fails."""
-        try:
-            yield from events
-        except YamabicoError as exc:
-            self.problem = str(exc)
+    def _take(self, pending: list[ChannelMessage], t: int, last: Event | None) -> None:
+        """Take the held-back messages earlier than ``t``, in the order they came."""
+        seq = last.seq if last is not None else 0
+        on_message = self.world.on_message
+        n = 0
+        for topic, t_us, obj in pending:
+            if t_us >= t:
+                break
+            on_message(topic, t_us, seq, obj if isinstance(obj, dict) else _builtins(obj))
+            n += 1
+        self.messages += n
+        del pending[:n]
 
     def _guard_channels(self, channels: Iterable[ChannelMessage]) -> Iterator[ChannelMessage]:
         try:

@@ -19,10 +19,9 @@ older log still replays what it can.
 
 from __future__ import annotations
 
-import math
 from array import array
 from bisect import bisect_right
-from itertools import chain
+from math import cos, sin
 from typing import Any, Final
 
 import numpy as np
@@ -78,15 +77,15 @@ def _trail_columns(values: list[list[Any]]) -> list[Any]:
     return [rr.ComponentColumn(rr.LineStrips2D.descriptor_strips(), batch)]
 
 
-def _sonar_columns(values: list[list[Any]]) -> list[Any]:
-    rows = values[0]  # per row: every transducer's last beam (ox, oy, vx, vy, rgba)
-    beams = np.asarray(list(chain.from_iterable(rows)), dtype=np.float64).reshape(-1, 5)
+def _sonar_columns(counts: list[int], values: list[float]) -> list[Any]:
+    """Columns of the sonar: per row, ``counts[i]`` beams of ``(ox, oy, vx, vy, rgba)``."""
+    beams = np.asarray(values, dtype=np.float64).reshape(-1, 5)
     return list(
         rr.Arrows2D.columns(
             origins=beams[:, 0:2].astype(np.float32),
             vectors=beams[:, 2:4].astype(np.float32),
             colors=beams[:, 4].astype(np.uint32),
-        ).partition([len(row) for row in rows])
+        ).partition(counts)
     )
 
 
@@ -101,13 +100,20 @@ class WorldTracks:
     def __init__(self, recorder: Recorder) -> None:
         self._recorder = recorder
         self.robot_radius = DEFAULT_ROBOT_RADIUS_M
-        self.robot = Track(recorder, "/world/robot", _robot_columns)
-        self.trail = Track(recorder, "/world/trail", _trail_columns)
-        self.sonar = Track(recorder, "/world/sonar", _sonar_columns)
-        self.motion = Track(recorder, "/world/motion", text_log)
+        self.robot = Track(recorder, "/world/robot", _robot_columns, 6)
+        self.trail = Track(recorder, "/world/trail", _trail_columns, 6)
+        # A sonar row holds how many beams it shows; their values wait in _sonar_values.
+        self.sonar = Track(recorder, "/world/sonar", self._sonar_batch, 3)
+        self.motion = Track(recorder, "/world/motion", text_log, 4)
         self._obstacles: list[Track] = []
         self._sensors: dict[str, int] = {}  # transducer -> colour index
-        self._beams: dict[str, tuple[float, float, float, float, int]] = {}
+        self._rgb: dict[str, int] = {}  # transducer -> its colour as RGBA, alpha 0
+        self._robot_add = self.robot.flat.extend
+        self._trail_add = self.trail.flat.extend
+        self._sonar_add = self.sonar.flat.extend
+        self._beams: dict[str, int] = {}  # transducer -> its place in _last_beams
+        self._last_beams: list[float] = []  # every transducer's last beam, 5 values each
+        self._sonar_values: list[float] = []  # the beams of the sonar rows not sent yet
         self._last_xy: tuple[float, float] | None = None
         # The pose history, kept to pin violations to where the robot was: compact arrays.
         self.pose_t = array("q")
@@ -120,10 +126,10 @@ class WorldTracks:
         if not isinstance(obj, dict):
             return
         try:
-            if topic == POSE:
-                self._pose(t_us, seq, obj)
-            elif topic == SONAR:
+            if topic == SONAR:
                 self._sonar(t_us, seq, obj)
+            elif topic == POSE:
+                self._pose(t_us, seq, obj)
             elif topic == OBSTACLES:
                 self._obstacle_sample(t_us, seq, obj)
             elif topic == MOTION:
@@ -189,10 +195,10 @@ class WorldTracks:
     def _pose(self, t_us: int, seq: int, obj: dict[str, Any]) -> None:
         x, y, theta = float(obj["x"]), float(obj["y"]), float(obj["theta"])
         r = self.robot_radius
-        self.robot.add((t_us, seq, x, y, r * math.cos(theta), r * math.sin(theta)))
+        self._robot_add((t_us, seq, x, y, r * cos(theta), r * sin(theta)))
         last = self._last_xy
         if last is not None:
-            self.trail.add((t_us, seq, last[0], last[1], x, y))
+            self._trail_add((t_us, seq, last[0], last[1], x, y))
         self._last_xy = (x, y)
         self.pose_t.append(t_us)
         self.pose_x.append(x)
@@ -202,16 +208,30 @@ class WorldTracks:
         sensor = str(obj["sensor"])
         x, y, direction = float(obj["x"]), float(obj["y"]), float(obj["direction"])
         rng = obj.get("range")
-        rgb = SENSOR_COLORS[self._sensor_color(sensor) % len(SENSOR_COLORS)]
+        rgb = self._rgb.get(sensor)
+        if rgb is None:
+            r, g, b = SENSOR_COLORS[self._sensor_color(sensor) % len(SENSOR_COLORS)]
+            rgb = self._rgb[sensor] = (r << 24) | (g << 16) | (b << 8)
         if isinstance(rng, int | float):
             length, alpha = float(rng), 255
         else:
             length, alpha = NO_ECHO_RAY_M, 60
-        rgba = (rgb[0] << 24) | (rgb[1] << 16) | (rgb[2] << 8) | alpha
-        c, s = math.cos(direction), math.sin(direction)
-        self._beams[sensor] = (x, y, length * c, length * s, rgba)
+        beam = (x, y, length * cos(direction), length * sin(direction), rgb | alpha)
+        beams, last = self._beams, self._last_beams
+        at = beams.get(sensor)
+        if at is None:
+            beams[sensor] = len(beams)
+            last.extend(beam)
+        else:
+            last[5 * at : 5 * at + 5] = beam
         # Every transducer's last beam, so that all of them show at any moment.
-        self.sonar.rows.append((t_us, seq, tuple(self._beams.values())))
+        self._sonar_values.extend(last)
+        self._sonar_add((t_us, seq, len(beams)))
+
+    def _sonar_batch(self, values: list[list[Any]]) -> list[Any]:
+        columns = _sonar_columns(values[0], self._sonar_values)
+        self._sonar_values.clear()
+        return columns
 
     def _obstacle_sample(self, t_us: int, seq: int, obj: dict[str, Any]) -> None:
         for i, centre in enumerate(obj["centres"]):
@@ -232,5 +252,5 @@ class WorldTracks:
     def _obstacle(self, i: int) -> Track:
         while len(self._obstacles) <= i:
             entity = f"/world/obstacles/{len(self._obstacles)}"
-            self._obstacles.append(Track(self._recorder, entity, _obstacle_columns))
+            self._obstacles.append(Track(self._recorder, entity, _obstacle_columns, 4))
         return self._obstacles[i]

@@ -30,6 +30,7 @@ import os
 import struct
 import zlib
 from collections.abc import Iterable, Iterator
+from itertools import chain
 from types import TracebackType
 from typing import Any, BinaryIO, Final
 
@@ -64,6 +65,7 @@ _MESSAGE_HEAD: Final = 22  # channel id, sequence, log time, publish time
 
 _RECORD = struct.Struct("<BQ")
 _MESSAGE_FIELDS = struct.Struct("<HIQ")
+_RECORD_CHANNEL = struct.Struct("<BQH")  # a record's header and, for a message, its channel
 _U16 = struct.Struct("<H")
 _U32 = struct.Struct("<I")
 _U64 = struct.Struct("<Q")
@@ -230,6 +232,113 @@ class LogReader:
                             f"(chunk at byte {offset}) is not valid JSON: {exc}"
                         ) from None
                     yield channels[channel], log_time // 1000, obj
+
+    def records(
+        self, topics: Iterable[str] | None = None
+    ) -> Iterator[Event | tuple[str, int, Any]]:
+        """Yield the kernel events and the messages on ``topics`` together, in file order.
+
+        One read of the file for a consumer that wants both: each event as
+        :meth:`events` yields it, each message of ``topics`` (default: every channel
+        but ``/rcs/events``, which is never among them) as :meth:`channel_messages`
+        yields it, a tuple ``(topic, t_us, decoded JSON)``. Errors, ``complete``,
+        ``problem`` and ``message_counts`` are those of :meth:`events`: the records
+        before an error come first; a message on ``topics`` that is not valid JSON
+        raises :class:`~yamabico.errors.NotALogError` where it is.
+        """
+        wanted = None if topics is None else frozenset(topics)
+        # One list per chunk, flattened in C: a consumer's loop then costs no
+        # generator switch per record.
+        return chain.from_iterable(self._record_lists(wanted))
+
+    def _record_lists(
+        self, wanted: frozenset[str] | None
+    ) -> Iterator[list[Event | tuple[str, int, Any]]]:
+        """The records of :meth:`records`, one list per chunk (or top-level record)."""
+        decode = _decode_event
+        decode_any = _decode_any
+        channels: dict[int, str] = {}
+        event_ids: set[int] = set()
+        selected: set[int] = set()
+        other: dict[int, int] = {}
+        count = 0  # events before this chunk
+        last: Event | None = None
+        unpack_head = _RECORD_CHANNEL.unpack_from
+        unpack_record = _RECORD.unpack_from
+        unpack_fields = _MESSAGE_FIELDS.unpack_from
+        largest = MAX_EVENT_BYTES + _MESSAGE_HEAD
+        for offset, block in self._blocks():
+            out: list[Event | tuple[str, int, Any]] = []
+            add = out.append
+            messages = 0  # channel messages in out
+            pos, end = 0, len(block)
+            try:
+                while pos < end:
+                    try:
+                        opcode, length, channel = unpack_head(block, pos)
+                    except struct.error:  # under 11 bytes left: no room for a channel id
+                        try:
+                            opcode, length = unpack_record(block, pos)
+                        except struct.error:
+                            raise self._corrupt(offset, "a record header is cut") from None
+                        channel = -1
+                    body = pos + 9
+                    pos = body + length
+                    if pos > end:
+                        raise self._corrupt(offset, "a record runs past the end of its chunk")
+                    if opcode == _MESSAGE:
+                        if length < _MESSAGE_HEAD:
+                            raise self._corrupt(offset, "a message record is too short")
+                        if channel in event_ids:
+                            if length > largest:
+                                raise self._bad_event(
+                                    block,
+                                    body,
+                                    offset,
+                                    count + len(out) - messages,
+                                    "it is too large",
+                                )
+                            try:
+                                add(decode(block[body + _MESSAGE_HEAD : pos]))
+                            except msgspec.DecodeError as exc:
+                                raise self._bad_event(
+                                    block, body, offset, count + len(out) - messages, str(exc)
+                                ) from None
+                            continue
+                        other[channel] = other.get(channel, 0) + 1
+                        if channel in selected:
+                            _, sequence, log_time = unpack_fields(block, body)
+                            try:
+                                obj = decode_any(block[body + _MESSAGE_HEAD : pos])
+                            except msgspec.DecodeError as exc:
+                                raise NotALogError(
+                                    f"{self.path}: message {sequence} on {channels[channel]} "
+                                    f"(chunk at byte {offset}) is not valid JSON: {exc}"
+                                ) from None
+                            add((channels[channel], log_time // 1000, obj))
+                            messages += 1
+                    elif opcode == _CHANNEL:
+                        self._channel(block, body, pos, offset, channels, event_ids)
+                        channel = _U16.unpack_from(block, body)[0]
+                        topic = channels[channel]
+                        if channel in event_ids:
+                            selected.discard(channel)
+                        elif topic in wanted if wanted is not None else topic != EVENTS_TOPIC:
+                            selected.add(channel)
+            except NotALogError:
+                if out:
+                    yield out  # the records before the error, then the error
+                raise
+            if len(out) > messages:
+                count += len(out) - messages
+                last = next(r for r in reversed(out) if not isinstance(r, tuple))
+            if out:
+                yield out
+        self._counts = {EVENTS_TOPIC: count} if event_ids else {}
+        for channel, n in other.items():
+            topic = channels.get(channel, f"<unknown channel {channel}>")
+            self._counts[topic] = self._counts.get(topic, 0) + n
+        self._conclude(bool(event_ids), last)
 
     @property
     def complete(self) -> bool:
