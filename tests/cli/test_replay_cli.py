@@ -190,16 +190,19 @@ def test_no_flag_with_a_display_uses_the_viewer_already_running(
     bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")),
     reason="would open a real viewer window",
 )
-def test_a_viewer_that_cannot_open_its_window_is_reported_as_its_own_failure(
+def test_a_viewer_that_cannot_open_its_window_is_one_line_error(
     log: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
 ) -> None:
     monkeypatch.setenv("DISPLAY", ":99")  # no X server answers there
     monkeypatch.setattr(sink, "SPAWN_PORT", free_port())
     code, _, stderr = run(["replay", str(log)], capsys)
-    # The viewer's exit is noticed (its own error is shown), not a time-out.
-    assert code == 2 and stderr.startswith("error: the Rerun viewer failed: ")
-    assert "did not start listening" not in stderr
+    # The viewer dies either before it listens (its own error is shown) or just after
+    # it accepted the stream (the stream is lost): a race of the viewer's start-up.
+    # Either way the user gets one line, exit 2, and the way out.
+    assert code == 2 and len(stderr.strip().splitlines()) == 1, stderr
+    assert stderr.startswith(("error: the Rerun viewer failed: ", "error: lost the viewer at "))
     assert stderr.rstrip().endswith("use --save PATH.rrd instead")
+    assert "Traceback" not in stderr
 
 
 def test_serve_prints_the_local_url_and_cleans_up(

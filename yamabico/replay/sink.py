@@ -116,7 +116,9 @@ class StreamTarget:
         try:
             rec.flush(timeout_sec=FLUSH_TIMEOUT_S)
         except RuntimeError as exc:
-            raise ReplayTargetError(f"lost the viewer at {self.url}: {exc}") from None
+            raise ReplayTargetError(
+                f"lost the viewer at {self.url}: {exc}; use --save PATH.rrd instead"
+            ) from None
         finally:
             rec.disconnect()
 
