@@ -13,7 +13,7 @@ import msgspec
 import pytest
 
 from tests.fuzz.helpers import ping_pong, rewrite_log
-from yamabico.cli import cli, main
+from yamabico.cli import main
 from yamabico.fuzz.counterexample import write_counterexample
 from yamabico.trace.events import MsgSend, RunEnd
 from yamabico.trace.writer import McapWriter
@@ -69,8 +69,6 @@ def check_reproduce(log: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str
 def test_every_built_in_scenario_reproduces(
     scenario: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    if "record" not in cli.commands:
-        pytest.skip("yamabico record is not registered yet")
     log = tmp_path / f"{scenario}.mcap"
     code, out, err = run_main(
         ["record", scenario, "--seed", "3", "--duration", DURATION_S, "-o", str(log)], capsys

@@ -6,18 +6,13 @@ Exit codes, for every subcommand: 0 success, 1 a check failed, 2 bad input
 
 from __future__ import annotations
 
+import difflib
+import importlib
 import sys
 
 import click
 
 from yamabico import __version__
-from yamabico.cli.fuzz import fuzz
-from yamabico.cli.info import info
-from yamabico.cli.record import record_cmd
-from yamabico.cli.replay import replay_cmd
-from yamabico.cli.reproduce import reproduce_cmd
-from yamabico.cli.scenarios import scenarios_cmd
-from yamabico.cli.verify import graph_cmd, verify_cmd
 from yamabico.errors import YamabicoError
 
 EXIT_OK = 0
@@ -25,7 +20,50 @@ EXIT_FAILED = 1
 EXIT_BAD_INPUT = 2
 
 
-@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+#: Each command lives in its own module, imported only when it runs (or for --help):
+#: a command should not pay for the start-up of the others (Rerun, Hypothesis, ...).
+COMMANDS: dict[str, tuple[str, str]] = {
+    "record": ("yamabico.cli.record", "record_cmd"),
+    "scenarios": ("yamabico.cli.scenarios", "scenarios_cmd"),
+    "info": ("yamabico.cli.info", "info"),
+    "verify": ("yamabico.cli.verify", "verify_cmd"),
+    "graph": ("yamabico.cli.verify", "graph_cmd"),
+    "replay": ("yamabico.cli.replay", "replay_cmd"),
+    "fuzz": ("yamabico.cli.fuzz", "fuzz"),
+    "reproduce": ("yamabico.cli.reproduce", "reproduce_cmd"),
+}
+
+
+class LazyGroup(click.Group):
+    """A group whose subcommands are imported on first use."""
+
+    def list_commands(self, ctx: click.Context) -> list[str]:
+        """Every command name, sorted."""
+        return sorted({*COMMANDS, *self.commands})
+
+    def get_command(self, ctx: click.Context, cmd_name: str) -> click.Command | None:
+        """Import the command's module when it is asked for."""
+        if cmd_name in self.commands:
+            return self.commands[cmd_name]
+        spec = COMMANDS.get(cmd_name)
+        if spec is None:
+            return None
+        command: click.Command = getattr(importlib.import_module(spec[0]), spec[1])
+        return command
+
+    def resolve_command(
+        self, ctx: click.Context, args: list[str]
+    ) -> tuple[str | None, click.Command | None, list[str]]:
+        """Suggest the closest command for a typo."""
+        name = args[0] if args else ""
+        if args and not name.startswith("-") and self.get_command(ctx, name) is None:
+            close = difflib.get_close_matches(name, self.list_commands(ctx), n=1)
+            if close:
+                ctx.fail(f"No such command {name!r}; did you mean {close[0]!r}?")
+        return super().resolve_command(ctx, args)
+
+
+@click.group(cls=LazyGroup, context_settings={"help_option_names": ["-h", "--help"]})
 @click.version_option(
     __version__, "--version", prog_name="yamabico", message="%(prog)s %(version)s"
 )
@@ -41,20 +79,6 @@ def cli(ctx: click.Context, debug: bool) -> None:
       yamabico replay logs/maze-s0.mcap    # open it in Rerun
     """
     ctx.obj = {"debug": debug}
-
-
-# Each command lives in its own module; the group only collects them.
-for _command in (
-    record_cmd,
-    scenarios_cmd,
-    info,
-    verify_cmd,
-    graph_cmd,
-    replay_cmd,
-    fuzz,
-    reproduce_cmd,
-):
-    cli.add_command(_command)
 
 
 def main(argv: list[str] | None = None) -> None:
