@@ -9,7 +9,7 @@ import pytest
 
 from tests.replay.helpers import kernel_events, read_rrd, replay_to
 from yamabico.replay.columns import Recorder
-from yamabico.replay.world import NO_ECHO_RAY_M, WorldTracks
+from yamabico.replay.world import BEAM_TTL_US, NO_ECHO_RAY_M, WorldTracks
 
 WORLD = {
     "t": 0,
@@ -115,3 +115,14 @@ def test_position_at_interpolates_between_poses() -> None:
     assert world.position_at(-1) == (0.0, 0.0)
     assert world.position_at(25) == pytest.approx((0.25, 0.5))
     assert world.position_at(1_000) == (1.0, 2.0)
+
+
+def test_a_transducer_that_stopped_sampling_is_no_longer_drawn() -> None:
+    world = WorldTracks(Recorder(None, lambda: None))  # type: ignore[arg-type]
+    beam = {"x": 1.0, "y": 1.0, "direction": 0.0, "range": 1.0}
+    world.on_message("/sim/sonar", 0, 0, {**beam, "sensor": "rear"})  # the look-around
+    world.on_message("/sim/sonar", 200_000, 1, {**beam, "sensor": "front"})
+    world.on_message("/sim/sonar", BEAM_TTL_US + 1, 2, {**beam, "sensor": "front"})
+    rows = world.sonar.flat[2::3]  # (t, seq, beams shown) per row
+    assert rows == [1, 2, 1]  # both while fresh; then the rear beam is stale
+    assert world._sonar_values[-5:] == [1.0, 1.0, 1.0, 0.0, world._sonar_values[-1]]

@@ -37,6 +37,10 @@ MOTION: Final = "/sim/motion"
 OBSTACLES: Final = "/sim/obstacles"
 TOPICS: Final = (WORLD, POSE, SONAR, MOTION, OBSTACLES)
 
+#: A transducer's last beam is drawn until this long after it was taken [us]: several
+#: sonar cycles (200 ms each), so a sampling transducer never flickers.
+BEAM_TTL_US: Final = 1_000_000
+
 #: Drawn length of a beam that heard no echo [m] (the simulated sonar's default range).
 NO_ECHO_RAY_M: Final = 4.0
 #: Radius of the robot when a log does not say [m].
@@ -113,6 +117,7 @@ class WorldTracks:
         self._sonar_add = self.sonar.flat.extend
         self._beams: dict[str, int] = {}  # transducer -> its place in _last_beams
         self._last_beams: list[float] = []  # every transducer's last beam, 5 values each
+        self._beam_t: list[int] = []  # when each transducer's last beam was taken [us]
         self._sonar_values: list[float] = []  # the beams of the sonar rows not sent yet
         self._last_xy: tuple[float, float] | None = None
         # The pose history, kept to pin violations to where the robot was: compact arrays.
@@ -217,16 +222,27 @@ class WorldTracks:
         else:
             length, alpha = NO_ECHO_RAY_M, 60
         beam = (x, y, length * cos(direction), length * sin(direction), rgb | alpha)
-        beams, last = self._beams, self._last_beams
+        beams, last, taken = self._beams, self._last_beams, self._beam_t
         at = beams.get(sensor)
         if at is None:
             beams[sensor] = len(beams)
             last.extend(beam)
+            taken.append(t_us)
         else:
             last[5 * at : 5 * at + 5] = beam
-        # Every transducer's last beam, so that all of them show at any moment.
-        self._sonar_values.extend(last)
-        self._sonar_add((t_us, seq, len(beams)))
+            taken[at] = t_us
+        # Every transducer's last beam, so that all of them show at any moment; but not
+        # one that has stopped sampling (the rear one after the look-around): a stale ray
+        # would point from where the robot no longer is.
+        oldest = t_us - BEAM_TTL_US
+        if min(taken) >= oldest:
+            self._sonar_values.extend(last)
+            self._sonar_add((t_us, seq, len(beams)))
+            return
+        fresh = [i for i, t in enumerate(taken) if t >= oldest]
+        for i in fresh:
+            self._sonar_values.extend(last[5 * i : 5 * i + 5])
+        self._sonar_add((t_us, seq, len(fresh)))
 
     def _sonar_batch(self, values: list[list[Any]]) -> list[Any]:
         columns = _sonar_columns(values[0], self._sonar_values)
