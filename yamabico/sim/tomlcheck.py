@@ -69,8 +69,7 @@ def _is_array_table(table: list[str], lines: list[tuple[int, str]]) -> bool:
     """True when ``table`` is an array of tables (``[[...]]``) in this file."""
     name = ".".join(table)
     return any(
-        ln.strip().startswith("[[") and ln.strip().strip("[]").strip() == name
-        for _no, ln in lines
+        ln.strip().startswith("[[") and ln.strip().strip("[]").strip() == name for _no, ln in lines
     )
 
 
