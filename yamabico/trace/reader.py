@@ -32,7 +32,7 @@ import zlib
 from collections.abc import Iterable, Iterator
 from itertools import chain
 from types import TracebackType
-from typing import Any, BinaryIO, Final
+from typing import Any, BinaryIO, Final, cast
 
 import msgspec
 import zstandard
@@ -153,47 +153,8 @@ class LogReader:
 
     def events(self) -> Iterator[Event]:
         """Yield every kernel event, validated, in the order written (= ``seq`` order)."""
-        decode = _decode_event
-        channels: dict[int, str] = {}
-        event_ids: set[int] = set()
-        other: dict[int, int] = {}
-        count = 0
-        last: Event | None = None
-        unpack_record = _RECORD.unpack_from
-        unpack_u16 = _U16.unpack_from
-        for offset, block in self._blocks():
-            pos, end = 0, len(block)
-            while pos < end:
-                try:
-                    opcode, length = unpack_record(block, pos)
-                except struct.error:
-                    raise self._corrupt(offset, "a record header is cut") from None
-                body = pos + 9
-                pos = body + length
-                if pos > end:
-                    raise self._corrupt(offset, "a record runs past the end of its chunk")
-                if opcode == _MESSAGE:
-                    if length < _MESSAGE_HEAD:
-                        raise self._corrupt(offset, "a message record is too short")
-                    channel = unpack_u16(block, body)[0]
-                    if channel in event_ids:
-                        if length > MAX_EVENT_BYTES + _MESSAGE_HEAD:
-                            raise self._bad_event(block, body, offset, count, "it is too large")
-                        try:
-                            last = decode(block[body + _MESSAGE_HEAD : pos])
-                        except msgspec.DecodeError as exc:
-                            raise self._bad_event(block, body, offset, count, str(exc)) from None
-                        count += 1
-                        yield last
-                    else:
-                        other[channel] = other.get(channel, 0) + 1
-                elif opcode == _CHANNEL:
-                    self._channel(block, body, pos, offset, channels, event_ids)
-        self._counts = {EVENTS_TOPIC: count} if event_ids else {}
-        for channel, n in other.items():
-            topic = channels.get(channel, f"<unknown channel {channel}>")
-            self._counts[topic] = self._counts.get(topic, 0) + n
-        self._conclude(bool(event_ids), last)
+        # records() with no channel selected yields only events: one parser for both.
+        return cast(Iterator[Event], chain.from_iterable(self._record_lists(frozenset())))
 
     def channel_messages(
         self, topics: Iterable[str] | None = None
