@@ -67,3 +67,11 @@ def test_a_declared_child_must_exist() -> None:
     m.add_process("brain", 1, "PARENT", idle, priority=1, children=[("brain", 9)])
     with pytest.raises(MachineError, match="no process 9"):
         m.run(1_000)
+
+
+def test_a_device_message_over_255_bytes_is_refused_not_cut() -> None:
+    m, _ = machine("brain")
+    m.add_process("brain", 1, "A", idle, priority=1)
+    m.post(("brain", 1), bytes(255))  # the longest a message can be
+    with pytest.raises(MachineError, match="256 bytes; at most 255"):
+        m.post(("brain", 1), bytes(256))

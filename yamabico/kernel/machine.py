@@ -161,7 +161,9 @@ class Machine:
     def post(self, dst: Address, data: bytes, delay_us: int = 0) -> None:
         """RCS sends ``data`` to ``dst`` after ``delay_us`` (a device's interrupt)."""
         self._process(dst)
-        self.at(self.now_us + delay_us, transport.rcs_send, self, dst, bytes(data[:255]))
+        if len(data) > 255:  # a device bug: never cut a message silently
+            raise MachineError(f"device message to {dst} is {len(data)} bytes; at most 255")
+        self.at(self.now_us + delay_us, transport.rcs_send, self, dst, bytes(data))
 
     def call_at(self, t_us: int, fn: Callable[[], None]) -> None:
         """Call ``fn()`` at virtual time ``t_us`` (world updates of the simulator)."""
