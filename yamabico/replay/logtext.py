@@ -156,16 +156,17 @@ class RcsLog:
     def on_deliver(self, ev: MsgDeliver) -> None:
         """A message queued for its receiver."""
         known = self._pending.get(ev.msg)
-        what = f"{known[1]} from {known[0]}" if known else f"msg {ev.msg}"
         who = self._labels.get((ev.pu, ev.pid)) or self._label(ev.pu, ev.pid)
-        self._add((ev.t, ev.seq, f"{who} queued {what}", DEBUG))
+        # (one string built, not two: there is a line per message)
+        text = f"{who} queued {known[1]} from {known[0]}" if known else f"{who} queued msg {ev.msg}"
+        self._add((ev.t, ev.seq, text, DEBUG))
 
     def on_receive(self, ev: MsgReceive) -> None:
         """The receiver took the message through ``wait``."""
         known = self._pending.pop(ev.msg, None)
-        what = f"← {known[0]} {known[1]}" if known else f"msg {ev.msg}"
         who = self._labels.get((ev.pu, ev.pid)) or self._label(ev.pu, ev.pid)
-        self._add((ev.t, ev.seq, f"{who} receive {what}", INFO))
+        text = f"{who} receive ← {known[0]} {known[1]}" if known else f"{who} receive msg {ev.msg}"
+        self._add((ev.t, ev.seq, text, INFO))
 
     def on_link_tx(self, ev: LinkTx) -> None:
         """A message starts crossing a link."""

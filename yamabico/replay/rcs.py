@@ -138,18 +138,28 @@ class RcsTracks:
 
     def on_state(self, ev: State) -> None:
         """A state transition: the lane, the level and the PU's busy time."""
+        # (the commonest event: _PU.start and _PU.stop are written out here)
         p = self._proc.get((ev.pu, ev.pid)) or self._get(ev.pu, ev.pid)
         before = p.state
         to = ev.to
+        t = ev.t
         if before == RUNNING:
             if to != RUNNING:
-                p.pu.stop(ev.t)
+                pu = p.pu
+                running = pu.running
+                if running == 1:
+                    pu.busy_us += t - pu.since_us
+                    pu.since_us = t
+                pu.running = running - 1 if running > 0 else 0
         elif before == FAULT:
             return  # "never scheduled again": a later transition is the verifier's business
         elif to == RUNNING:
-            p.pu.start(ev.t)
+            pu = p.pu
+            if not pu.running:
+                pu.since_us = t
+            pu.running += 1
         p.state = to
-        p.add((ev.t, ev.seq, to, _level(to, _NAN)))
+        p.add((t, ev.seq, to, _level(to, _NAN)))
 
     def on_fault(self, ev: Fault) -> None:
         """A faulted process leaves the processor for good."""
@@ -183,10 +193,14 @@ class RcsTracks:
         step = self.step_us
         ts = self.next_sample_us
         pus = self._pus.values()
-        sample = self._sample
         while ts <= t_us:
-            for pu in pus:
-                sample(pu, ts, seq)
+            for pu in pus:  # (_sample written out: it runs for every PU every step)
+                busy = pu.busy_us + (ts - pu.since_us if pu.running else 0)
+                history = pu.history
+                t0, busy0 = history[0]
+                span = ts - t0
+                pu.occupancy_add((ts, seq, (busy - busy0) / span if span > 0 else 0.0))
+                history.append((ts, busy))
             ts += step
         self.next_sample_us = ts
 
