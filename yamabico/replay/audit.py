@@ -103,9 +103,10 @@ def _fed(checker: Checker, events: Iterable[Event]) -> Iterator[list[Event]]:
     it = iter(events)
     first: Event | None = None
     last: Event | None = None
+    kinds, kind_of = GRAPH_KINDS, type  # (locals: the filter runs for every event)
     while batch := list(islice(it, BATCH)):
         checker.feed(batch)
-        kept = [e for e in batch if type(e) in GRAPH_KINDS]
+        kept = [e for e in batch if kind_of(e) in kinds]
         if first is None:
             first = batch[0]
             if type(first) not in GRAPH_KINDS:
