@@ -9,13 +9,17 @@ for about ``--events`` events. Measured, each as a command run from the shell
   copies the raw messages into a recording (the baseline of issue 5's goal);
 * ``yamabico replay LOG --save X.rrd``: the whole replay, audit included;
 * ``yamabico replay LOG --save X.rrd --no-verify``: the replay without the audit;
-* reading alone: ``open_log(LOG).events()`` in this process (the floor).
+* reading alone: ``open_log(LOG).events()`` in this process;
+* the replay's second process alone (``python -m yamabico.replay.worker audit``:
+  the verifier's report and the graph, from its own read of the log).
 
 Goal (issue 5): the replay takes no more than 3x the conversion. Each line
 also gives the processor time of the best run (user + system, every process of
 the command): the replay runs the audit in a second process, so on two idle
 cores its wall time is well under its processor time, and a wall time near the
-processor time says that the machine was busy.
+processor time says that the machine was busy. The last line divides the
+replay's processor time by the cores: no split of that much work between
+processes finishes sooner, so it is the floor of the design on this machine.
 
     python bench/bench_replay.py [--events 1000000] [--repeat 3] [--log PATH]
 """
@@ -32,6 +36,7 @@ import time
 from collections import deque
 from pathlib import Path
 
+from yamabico.replay.audit import AUDIT, WORKER
 from yamabico.replay.sink import rerun_executable
 from yamabico.sim.recording import record
 from yamabico.sim.scenario import load_text
@@ -119,6 +124,8 @@ def main() -> None:
         t_replay, cpu_replay = best(replay, args.repeat, env)
         t_fast, cpu_fast = best([*replay, "--no-verify"], args.repeat, env)
         t_read = read_only(log, args.repeat)
+        worker = [sys.executable, "-m", WORKER, AUDIT, str(log), "1000"]
+        t_audit, cpu_audit = best(worker, args.repeat, env)
         print(f"{'':28s}{'wall':>9s}  {'ratio':>6s}  {'cpu':>7s}")
         print(f"rerun mcap convert          {t_convert:7.2f} s  {'':6s}  {cpu_convert:5.2f} s")
         for label, t, cpu in (
@@ -127,6 +134,14 @@ def main() -> None:
         ):
             print(f"{label:28s}{t:7.2f} s  {t / t_convert:5.2f}x  {cpu:5.2f} s")
         print(f"reading the events only     {t_read:7.2f} s  {t_read / t_convert:5.2f}x")
+        ratio = t_audit / t_convert
+        print(f"the audit process alone     {t_audit:7.2f} s  {ratio:5.2f}x  {cpu_audit:5.2f} s")
+        cores = os.cpu_count() or 1
+        floor = cpu_replay / cores
+        print(
+            f"replay cpu over {cores} cores     {floor:7.2f} s  {floor / t_convert:5.2f}x  "
+            "(no split of the replay's work finishes sooner)"
+        )
         print(f"goal: replay <= 3x convert: {'met' if t_replay <= 3 * t_convert else 'NOT met'}")
 
 

@@ -22,10 +22,11 @@ import subprocess
 import sys
 import tempfile
 from collections.abc import Iterable, Iterator
-from itertools import chain, islice
-from typing import IO, TYPE_CHECKING, Any, Final, cast, get_args
+from itertools import chain
+from typing import IO, TYPE_CHECKING, Any, Final, get_args
 
 from yamabico.errors import YamabicoError
+from yamabico.replay import collector
 from yamabico.trace import events as ev
 from yamabico.trace.events import Event
 from yamabico.trace.reader import LogReader, open_log
@@ -47,8 +48,6 @@ WORKER: Final = "yamabico.replay.worker"
 GRAPH_KINDS: Final = frozenset({ev.Proc, ev.State, ev.MsgSend, ev.MsgReceive, ev.Fault, ev.RunEnd})
 #: Every kind of event: what the verifier reads.
 ALL_KINDS: Final = frozenset(get_args(Event))
-#: Events the second process hands over at a time.
-BATCH: Final = 4096
 
 
 def until_failure(events: Iterable[Event]) -> Iterator[Event]:
@@ -59,52 +58,56 @@ def until_failure(events: Iterable[Event]) -> Iterator[Event]:
         return
 
 
-def _events(log: LogReader) -> Iterator[Event]:
-    """The events of a log: its records of no channel (read a little faster than ``events``)."""
-    return cast(Iterator[Event], log.records(()))
+def _batches(log: LogReader) -> Iterator[list[Event]]:
+    """The events of a log, a list per chunk, up to where it can be read."""
+    try:
+        yield from log.event_batches()
+    except YamabicoError:
+        return
 
 
 def verify_file(path: str, window_ms: int) -> Report:
     """Audit a log file up to where it can be read."""
     from yamabico.verify import verify
 
-    with open_log(path) as log:
-        return verify(until_failure(_events(log)), window_ms=window_ms)
+    with open_log(path) as log, collector.paused():
+        return verify(chain.from_iterable(_batches(log)), window_ms=window_ms)
 
 
 def graph_file(path: str) -> nx.MultiDiGraph:
     """The process/message graph of a log file, up to where it can be read."""
     from yamabico.verify import build_graph
 
-    with open_log(path) as log:
-        return build_graph(until_failure(_events(log)))
+    with open_log(path) as log, collector.paused():
+        return build_graph(chain.from_iterable(_batches(log)))
 
 
 def audit_file(path: str, window_ms: int) -> tuple[Report, nx.MultiDiGraph]:
     """The report and the graph of a log file, up to where it can be read, in one pass.
 
     The same as :func:`verify_file` and :func:`graph_file`: the verifier's
-    :class:`~yamabico.verify.Checker` takes the events batch by batch (as
+    :class:`~yamabico.verify.Checker` takes the events chunk by chunk (as
     :func:`yamabico.verify.verify` feeds it) while the graph builder reads them.
     """
     from yamabico.verify import Checker, build_graph
 
     checker = Checker(window_ms=window_ms)
-    with open_log(path) as log:
-        g = build_graph(chain.from_iterable(_fed(checker, until_failure(_events(log)))))
+    with open_log(path) as log, collector.paused():
+        g = build_graph(chain.from_iterable(_fed(checker, _batches(log))))
     report = checker.report()
     if not report.complete and report.problem is None:
         report.problem = "the log does not end with run_end"  # as verify() says it
     return report, g
 
 
-def _fed(checker: Checker, events: Iterable[Event]) -> Iterator[list[Event]]:
-    """Feed ``events`` to ``checker``; yield those :func:`build_graph` reads, in batches."""
-    it = iter(events)
+def _fed(checker: Checker, batches: Iterable[list[Event]]) -> Iterator[list[Event]]:
+    """Feed each batch to ``checker``; yield the events :func:`build_graph` reads of it."""
     first: Event | None = None
     last: Event | None = None
     kinds, kind_of = GRAPH_KINDS, type  # (locals: the filter runs for every event)
-    while batch := list(islice(it, BATCH)):
+    for batch in batches:
+        if not batch:
+            continue
         checker.feed(batch)
         kept = [e for e in batch if kind_of(e) in kinds]
         if first is None:

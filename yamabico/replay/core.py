@@ -19,16 +19,14 @@ first, so that it reads the log while this one is still importing them.
 from __future__ import annotations
 
 import functools
-import gc
 import os
 import uuid
-from collections.abc import Callable, Iterable, Iterator
-from contextlib import contextmanager
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from itertools import chain
 from typing import TYPE_CHECKING, Final
 
-from yamabico.replay import audit
+from yamabico.replay import audit, collector
 from yamabico.trace.events import Event
 from yamabico.trace.reader import open_log
 
@@ -116,7 +114,7 @@ def replay_events(
     timeline = Timeline(recorder, window_us=window_ms * 1000)
     stream = timeline.merge(source(), channels) if records is None else records
     try:
-        with _collector_paused():
+        with collector.paused():
             report: Report | None = None
             if check and report_from is None:  # the verifier reads the pass's own events
                 report = verify(
@@ -184,7 +182,7 @@ def replay_log(
         job = audit.AUDIT if check else audit.GRAPH
         background = audit.Background(job, path, window_ms=window_ms)
     try:
-        with _collector_paused():  # (importing Rerun makes many objects, no garbage)
+        with collector.paused():  # (importing Rerun makes many objects, no garbage)
             from yamabico.replay import world
 
         report_from: Callable[[], Report] | None = None
@@ -214,21 +212,3 @@ def replay_log(
         if background is not None:
             background.close()
         log.close()
-
-
-@contextmanager
-def _collector_paused() -> Iterator[None]:
-    """Pause the cyclic garbage collector during the pass.
-
-    The pass allocates millions of small objects (events, rows) that hold no
-    reference cycles; with the collector on, its full collections walk every row
-    still waiting to be sent, again and again (a third of the pass's time). The
-    collector is as it was afterwards.
-    """
-    enabled = gc.isenabled()
-    gc.disable()
-    try:
-        yield
-    finally:
-        if enabled:
-            gc.enable()

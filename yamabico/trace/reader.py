@@ -153,8 +153,14 @@ class LogReader:
 
     def events(self) -> Iterator[Event]:
         """Yield every kernel event, validated, in the order written (= ``seq`` order)."""
+        return chain.from_iterable(self.event_batches())
+
+    def event_batches(self) -> Iterator[list[Event]]:
+        """The events of :meth:`events`, a list at a time (one per chunk), for a consumer
+        that takes lists: it then pays no generator switch per event. The events before
+        an error come first, as a list; then the error."""
         # records() with no channel selected yields only events: one parser for both.
-        return cast(Iterator[Event], chain.from_iterable(self._record_lists(frozenset())))
+        return cast(Iterator[list[Event]], self._record_lists(frozenset()))
 
     def channel_messages(
         self, topics: Iterable[str] | None = None
