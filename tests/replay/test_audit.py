@@ -9,9 +9,14 @@ import networkx as nx
 import pytest
 
 from tests.replay.helpers import small_machine
+from tests.trace.strategies import ping_pong
+from tests.trace.test_reader import foreign_log
 from yamabico.replay import audit
 from yamabico.replay.audit import GRAPH, VERIFY, Background, graph_file, verify_file
+from yamabico.trace import events as ev
+from yamabico.trace.reader import open_log
 from yamabico.trace.writer import McapWriter
+from yamabico.verify import build_graph, verify
 
 
 @pytest.fixture(scope="module")
@@ -55,3 +60,30 @@ def test_a_failing_second_process_falls_back_too(
 def test_an_unknown_job_is_refused(log: Path) -> None:
     with pytest.raises(ValueError, match="unknown audit job"):
         audit.run_job("fly", str(log), 1000)
+
+
+def test_a_cut_log_is_audited_up_to_where_it_can_be_read(tmp_path: Path) -> None:
+    whole = tmp_path / "run.mcap"
+    with McapWriter(whole, scenario_name="small", seed=0, chunk_size=2000) as writer:
+        small_machine(writer).run(30_000)  # type: ignore[arg-type]
+    data = whole.read_bytes()
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(data[: len(data) // 2])
+    readable = list(audit.until_failure(open_log(cut).events()))
+    assert 0 < len(readable) < len(list(open_log(whole).events()))
+    report, graph = audit.audit_file(str(cut), 1000)
+    assert report.events == len(readable)
+    assert not report.complete
+    assert report == verify(readable, window_ms=1000)
+    assert nx.utils.graphs_equal(graph, build_graph(readable))
+    assert nx.utils.graphs_equal(graph_file(str(cut)), graph)
+
+
+def test_a_log_with_a_malformed_event_is_audited_up_to_it(tmp_path: Path) -> None:
+    good = [ev.encode(e) for e in ping_pong(1)[:3]]
+    bad = b'{"kind":"buf_free","seq":3,"t":2,"pu":"a"}'
+    path = foreign_log(tmp_path / "bad.mcap", [*good, bad, *good], chunk_size=100)
+    report, graph = audit.audit_file(str(path), 1000)
+    assert report.events == 3
+    assert report == verify(ping_pong(1)[:3], window_ms=1000)
+    assert nx.utils.graphs_equal(graph, build_graph(ping_pong(1)[:3]))

@@ -416,3 +416,22 @@ def test_events_of_unknown_kind_are_malformed(tmp_path: Path) -> None:
     path = foreign_log(tmp_path / "x.mcap", [raw])
     with open_log(path) as log, pytest.raises(MalformedEventError, match="teleport"):
         list(log.events())
+
+
+def test_event_batches_are_the_events_a_chunk_at_a_time(tmp_path: Path) -> None:
+    run = ping_pong(40)
+    path = write_log(tmp_path / "run.mcap", run, chunk_size=400)
+    with open_log(path) as log:
+        batches = list(log.event_batches())
+    assert len(batches) > 3 and all(batches)
+    assert [e for batch in batches for e in batch] == run
+
+
+def test_event_batches_give_the_events_before_an_error_then_the_error(tmp_path: Path) -> None:
+    good = [ev.encode(e) for e in ping_pong(1)[:3]]
+    bad = b'{"kind":"buf_free","seq":3,"t":2,"pu":"a"}'
+    path = foreign_log(tmp_path / "bad.mcap", [*good, bad, *good], chunk_size=100)
+    read: list[list[Event]] = []
+    with open_log(path) as log, pytest.raises(MalformedEventError, match="event #3"):
+        read.extend(log.event_batches())
+    assert [e for batch in read for e in batch] == ping_pong(1)[:3]
