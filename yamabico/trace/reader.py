@@ -2,8 +2,9 @@
 
 MCAP is a simple format (``docs/trace-format.md``): a magic, then records of
 ``opcode (u8), length (u64), body``. A chunk record holds zstd-compressed
-schema, channel and message records. This module parses the records itself
-rather than through ``mcap.reader``, for two reasons. Speed: the ``mcap``
+schema, channel and message records (:mod:`yamabico.trace.mcapfile` knows
+them). This module walks the records itself rather than through
+``mcap.reader``, for two reasons. Speed: the ``mcap``
 reader builds a dataclass per record and orders messages through a heap; merely
 iterating with it is 6-10x slower than iterating *and* decoding here
 (``bench/bench_read.py``), and the verifier's budget is measured against it.
@@ -20,56 +21,54 @@ What is accepted and what is refused:
 * a file cut at any byte after its metadata (a hard kill): every event up to
   the last complete chunk, then ``complete`` is False and ``problem`` says why.
 
-Memory is bounded by one chunk (at most :data:`MAX_CHUNK_BYTES` uncompressed).
+Memory is bounded by one chunk (at most
+:data:`~yamabico.trace.mcapfile.MAX_CHUNK_BYTES` uncompressed).
 """
 
 from __future__ import annotations
 
-import importlib
 import os
 import struct
-import zlib
 from collections.abc import Iterable, Iterator
 from itertools import chain
 from types import TracebackType
 from typing import Any, BinaryIO, Final, cast
 
 import msgspec
-import zstandard
 
 from yamabico.errors import NotALogError
 from yamabico.trace import events
 from yamabico.trace.events import Event, RunEnd
+from yamabico.trace.mcapfile import (
+    ATTACHMENT,
+    CHANNEL,
+    CHUNK,
+    DATA_END,
+    FOOTER,
+    FOOTER_BYTES,
+    HEADER,
+    MAGIC,
+    MAX_RECORD_BYTES,
+    MESSAGE,
+    MESSAGE_FIELDS,
+    MESSAGE_HEAD,
+    METADATA,
+    RECORD,
+    RECORD_CHANNEL,
+    SCHEMA,
+    U16,
+    U32,
+    U64,
+    Body,
+    Corrupt,
+    MissingCodec,
+    channel_record,
+    chunk_records,
+)
 from yamabico.trace.writer import EVENTS_TOPIC, METADATA_NAME, SCENARIO_ATTACHMENT
 
-MAGIC: Final = b"\x89MCAP0\r\n"
-#: The largest record read into memory (a chunk's compressed bytes, an attachment).
-MAX_RECORD_BYTES: Final = 64 * 2**20
-#: The largest chunk decompressed.
-MAX_CHUNK_BYTES: Final = 64 * 2**20
 #: The largest kernel event: the biggest real one is well under 2 KiB.
 MAX_EVENT_BYTES: Final = 2**20
-
-# MCAP opcodes (https://mcap.dev/spec).
-_HEADER: Final = 0x01
-_FOOTER: Final = 0x02
-_SCHEMA: Final = 0x03
-_CHANNEL: Final = 0x04
-_MESSAGE: Final = 0x05
-_CHUNK: Final = 0x06
-_ATTACHMENT: Final = 0x09
-_METADATA: Final = 0x0C
-_DATA_END: Final = 0x0F
-_FOOTER_BYTES: Final = 1 + 8 + 20
-_MESSAGE_HEAD: Final = 22  # channel id, sequence, log time, publish time
-
-_RECORD = struct.Struct("<BQ")
-_MESSAGE_FIELDS = struct.Struct("<HIQ")
-_RECORD_CHANNEL = struct.Struct("<BQH")  # a record's header and, for a message, its channel
-_U16 = struct.Struct("<H")
-_U32 = struct.Struct("<I")
-_U64 = struct.Struct("<Q")
-_CHUNK_HEAD = struct.Struct("<QQQII")
 
 _decode_event = msgspec.json.Decoder(Event).decode
 _decode_any = msgspec.json.Decoder().decode
@@ -77,52 +76,6 @@ _decode_any = msgspec.json.Decoder().decode
 
 class MalformedEventError(NotALogError):
     """An event message in the log is not a valid format-1 event."""
-
-
-class _Corrupt(Exception):
-    """A record's body contradicts itself; the caller names the file and offset."""
-
-
-class _Body:
-    """A cursor over one record's body, for the few records parsed field by field."""
-
-    __slots__ = ("buf", "pos")
-
-    def __init__(self, buf: bytes, pos: int = 0) -> None:
-        self.buf = buf
-        self.pos = pos
-
-    def take(self, n: int) -> bytes:
-        end = self.pos + n
-        if n < 0 or end > len(self.buf):
-            raise _Corrupt("a field runs past the end of its record")
-        out = self.buf[self.pos : end]
-        self.pos = end
-        return out
-
-    def u32(self) -> int:
-        value: int = _U32.unpack(self.take(4))[0]
-        return value
-
-    def u64(self) -> int:
-        value: int = _U64.unpack(self.take(8))[0]
-        return value
-
-    def text(self) -> str:
-        try:
-            return self.take(self.u32()).decode("utf-8")
-        except UnicodeDecodeError as exc:
-            raise _Corrupt("a string is not UTF-8") from exc
-
-    def string_map(self) -> dict[str, str]:
-        end = self.u32() + self.pos
-        out: dict[str, str] = {}
-        while self.pos < end:
-            key = self.text()
-            out[key] = self.text()
-        if self.pos != end:
-            raise _Corrupt("a map runs past its declared length")
-        return out
 
 
 def open_log(path: str | os.PathLike[str]) -> LogReader:
@@ -174,25 +127,25 @@ class LogReader:
             pos, end = 0, len(block)
             while pos < end:
                 try:
-                    opcode, length = _RECORD.unpack_from(block, pos)
+                    opcode, length = RECORD.unpack_from(block, pos)
                 except struct.error:
                     raise self._corrupt(offset, "a record header is cut") from None
                 body = pos + 9
                 pos = body + length
                 if pos > end:
                     raise self._corrupt(offset, "a record runs past the end of its chunk")
-                if opcode == _CHANNEL:
+                if opcode == CHANNEL:
                     self._channel(block, body, pos, offset, channels, set())
-                    channel = _U16.unpack_from(block, body)[0]
+                    channel = U16.unpack_from(block, body)[0]
                     topic = channels[channel]
                     if (topic in wanted) if wanted is not None else topic != EVENTS_TOPIC:
                         selected.add(channel)
-                elif opcode == _MESSAGE and length >= _MESSAGE_HEAD:
-                    channel, sequence, log_time = _MESSAGE_FIELDS.unpack_from(block, body)
+                elif opcode == MESSAGE and length >= MESSAGE_HEAD:
+                    channel, sequence, log_time = MESSAGE_FIELDS.unpack_from(block, body)
                     if channel not in selected:
                         continue
                     try:
-                        obj = _decode_any(block[body + _MESSAGE_HEAD : pos])
+                        obj = _decode_any(block[body + MESSAGE_HEAD : pos])
                     except msgspec.DecodeError as exc:
                         raise NotALogError(
                             f"{self.path}: message {sequence} on {channels[channel]} "
@@ -230,10 +183,10 @@ class LogReader:
         other: dict[int, int] = {}
         count = 0  # events before this chunk
         last: Event | None = None
-        unpack_head = _RECORD_CHANNEL.unpack_from
-        unpack_record = _RECORD.unpack_from
-        unpack_fields = _MESSAGE_FIELDS.unpack_from
-        largest = MAX_EVENT_BYTES + _MESSAGE_HEAD
+        unpack_head = RECORD_CHANNEL.unpack_from
+        unpack_record = RECORD.unpack_from
+        unpack_fields = MESSAGE_FIELDS.unpack_from
+        largest = MAX_EVENT_BYTES + MESSAGE_HEAD
         for offset, block in self._blocks():
             out: list[Event | tuple[str, int, Any]] = []
             add = out.append
@@ -253,8 +206,8 @@ class LogReader:
                     pos = body + length
                     if pos > end:
                         raise self._corrupt(offset, "a record runs past the end of its chunk")
-                    if opcode == _MESSAGE:
-                        if length < _MESSAGE_HEAD:
+                    if opcode == MESSAGE:
+                        if length < MESSAGE_HEAD:
                             raise self._corrupt(offset, "a message record is too short")
                         if channel in event_ids:
                             if length > largest:
@@ -266,7 +219,7 @@ class LogReader:
                                     "it is too large",
                                 )
                             try:
-                                add(decode(block[body + _MESSAGE_HEAD : pos]))
+                                add(decode(block[body + MESSAGE_HEAD : pos]))
                             except msgspec.DecodeError as exc:
                                 raise self._bad_event(
                                     block, body, offset, count + len(out) - messages, str(exc)
@@ -276,7 +229,7 @@ class LogReader:
                         if channel in selected:
                             _, sequence, log_time = unpack_fields(block, body)
                             try:
-                                obj = decode_any(block[body + _MESSAGE_HEAD : pos])
+                                obj = decode_any(block[body + MESSAGE_HEAD : pos])
                             except msgspec.DecodeError as exc:
                                 raise NotALogError(
                                     f"{self.path}: message {sequence} on {channels[channel]} "
@@ -284,9 +237,9 @@ class LogReader:
                                 ) from None
                             add((channels[channel], log_time // 1000, obj))
                             messages += 1
-                    elif opcode == _CHANNEL:
+                    elif opcode == CHANNEL:
                         self._channel(block, body, pos, offset, channels, event_ids)
-                        channel = _U16.unpack_from(block, body)[0]
+                        channel = U16.unpack_from(block, body)[0]
                         topic = channels[channel]
                         if channel in event_ids:
                             selected.discard(channel)
@@ -365,13 +318,13 @@ class LogReader:
                 f"{self.path} is not an MCAP file (it does not start with the MCAP magic)"
             )
         head = f.read(9)
-        if len(head) == 9 and _RECORD.unpack(head)[0] != _HEADER:
+        if len(head) == 9 and RECORD.unpack(head)[0] != HEADER:
             raise NotALogError(f"{self.path} is not a readable MCAP file (no header record)")
         tail = b""
-        if size >= 2 * len(MAGIC) + _FOOTER_BYTES + 9:
-            f.seek(size - len(MAGIC) - _FOOTER_BYTES)
-            tail = f.read(len(MAGIC) + _FOOTER_BYTES)
-            self._finished = tail[_FOOTER_BYTES:] == MAGIC and tail[:9] == _RECORD.pack(_FOOTER, 20)
+        if size >= 2 * len(MAGIC) + FOOTER_BYTES + 9:
+            f.seek(size - len(MAGIC) - FOOTER_BYTES)
+            tail = f.read(len(MAGIC) + FOOTER_BYTES)
+            self._finished = tail[FOOTER_BYTES:] == MAGIC and tail[:9] == RECORD.pack(FOOTER, 20)
         self._data_start = len(MAGIC)
         summary_topics: list[str] | None = None
         if self._finished:
@@ -385,17 +338,17 @@ class LogReader:
             if len(head) < 9:
                 cut = True
                 break
-            opcode, length = _RECORD.unpack(head)
-            if opcode in (_DATA_END, _FOOTER):
+            opcode, length = RECORD.unpack(head)
+            if opcode in (DATA_END, FOOTER):
                 break
-            if opcode in (_METADATA, _ATTACHMENT):
+            if opcode in (METADATA, ATTACHMENT):
                 body = self._read_body(f, offset, opcode, length)
                 if body is None:
                     cut = True
                     break
                 try:
-                    cursor = _Body(body)
-                    if opcode == _METADATA:
+                    cursor = Body(body)
+                    if opcode == METADATA:
                         name = cursor.text()
                         if name == METADATA_NAME and run is None:
                             run = cursor.string_map()
@@ -405,7 +358,7 @@ class LogReader:
                             cursor.text()  # media type
                             data = cursor.take(cursor.u64())
                             self.scenario_text = data.decode("utf-8", errors="replace")
-                except _Corrupt as exc:
+                except Corrupt as exc:
                     raise self._corrupt(offset, str(exc)) from None
                 if run is not None and self.scenario_text is not None:
                     break
@@ -440,8 +393,8 @@ class LogReader:
 
     def _summary_topics(self, f: BinaryIO, tail: bytes, size: int) -> list[str] | None:
         """The topics of the channels the summary section repeats; None without a summary."""
-        summary_start = _U64.unpack_from(tail, 9)[0]
-        footer_at = size - len(MAGIC) - _FOOTER_BYTES
+        summary_start = U64.unpack_from(tail, 9)[0]
+        footer_at = size - len(MAGIC) - FOOTER_BYTES
         if summary_start == 0 or not len(MAGIC) < summary_start <= footer_at:
             return None
         if footer_at - summary_start > MAX_RECORD_BYTES:
@@ -451,11 +404,11 @@ class LogReader:
         channels: dict[int, str] = {}
         pos = 0
         while pos + 9 <= len(summary):
-            opcode, length = _RECORD.unpack_from(summary, pos)
+            opcode, length = RECORD.unpack_from(summary, pos)
             body, pos = pos + 9, pos + 9 + length
             if pos > len(summary):
                 raise self._corrupt(summary_start, "a summary record runs past the footer")
-            if opcode == _CHANNEL:
+            if opcode == CHANNEL:
                 self._channel(summary, body, pos, summary_start, channels, set())
         return list(channels.values())
 
@@ -481,8 +434,8 @@ class LogReader:
                         "record, summary or footer (a hard kill?)"
                     )
                     break
-                opcode, length = _RECORD.unpack(head)
-                if opcode in (_DATA_END, _FOOTER):
+                opcode, length = RECORD.unpack(head)
+                if opcode in (DATA_END, FOOTER):
                     if not self._finished:
                         cut = (
                             f"the file is cut short at byte {size}, in its summary or footer "
@@ -490,7 +443,7 @@ class LogReader:
                         )
                     break
                 following = offset + 9 + length
-                wanted = opcode in (_CHUNK, _MESSAGE, _CHANNEL, _SCHEMA)
+                wanted = opcode in (CHUNK, MESSAGE, CHANNEL, SCHEMA)
                 if wanted:
                     self._check_length(offset, opcode, length)
                 if following > size:
@@ -504,7 +457,7 @@ class LogReader:
                     if body is None:  # the file shrank under us
                         cut = f"the file is cut short inside the record at byte {offset}"
                         break
-                    yield offset, self._unchunk(body, offset) if opcode == _CHUNK else head + body
+                    yield offset, self._unchunk(body, offset) if opcode == CHUNK else head + body
                 else:
                     f.seek(following)
                 offset = following
@@ -527,51 +480,13 @@ class LogReader:
     def _unchunk(self, body: bytes, offset: int) -> bytes:
         """The records inside a chunk, decompressed and checked against its CRC."""
         try:
-            _, _, size, crc, name_len = _CHUNK_HEAD.unpack_from(body, 0)
-            cursor = _Body(body, _CHUNK_HEAD.size)
-            compression = cursor.take(name_len).decode("utf-8", errors="replace")
-            data = cursor.take(cursor.u64())
-        except (struct.error, _Corrupt):
-            raise self._corrupt(offset, "its header is malformed") from None
-        if size > MAX_CHUNK_BYTES:
-            raise self._corrupt(offset, f"it unpacks to {size} bytes, over the limit")
-        if size == 0:
-            records = b""  # (max_output_size=0 would mean "no limit")
-        elif compression == "zstd":
-            try:
-                declared = zstandard.frame_content_size(data)
-                if declared not in (size, zstandard.CONTENTSIZE_UNKNOWN):
-                    raise self._corrupt(offset, "its zstd frame disagrees with its size")
-                records = zstandard.ZstdDecompressor().decompress(data, max_output_size=size)
-            except zstandard.ZstdError as exc:
-                raise self._corrupt(offset, f"zstd cannot decompress it ({exc})") from None
-        elif compression == "":
-            records = data
-        elif compression == "lz4":
-            records = self._unlz4(data, size, offset)
-        else:
-            raise self._corrupt(offset, f"its compression {compression!r} is unknown")
-        if len(records) != size:
-            raise self._corrupt(offset, "it unpacks to a size other than declared")
-        if crc and zlib.crc32(records) != crc:
-            raise self._corrupt(offset, "its CRC does not match")
-        return records
-
-    def _unlz4(self, data: bytes, size: int, offset: int) -> bytes:
-        try:
-            lz4_frame: Any = importlib.import_module("lz4.frame")
-        except ImportError:
+            return chunk_records(body)
+        except Corrupt as exc:
+            raise self._corrupt(offset, str(exc)) from None
+        except MissingCodec as exc:
             raise NotALogError(
-                f"{self.path} has lz4 chunks: install the 'lz4' package to read it"
+                f"{self.path} has {exc} chunks: install the '{exc}' package to read it"
             ) from None
-        try:
-            decompressor = lz4_frame.LZ4FrameDecompressor()
-            out: bytes = decompressor.decompress(data, max_length=size)
-        except RuntimeError as exc:
-            raise self._corrupt(offset, f"lz4 cannot decompress it ({exc})") from None
-        if not decompressor.eof:
-            raise self._corrupt(offset, "it unpacks to more than its declared size")
-        return out
 
     def _channel(
         self,
@@ -584,13 +499,9 @@ class LogReader:
     ) -> None:
         """Note a channel record; an ``/rcs/events`` channel must carry JSON."""
         try:
-            cursor = _Body(block[:end], body)
-            channel = _U16.unpack(cursor.take(2))[0]
-            cursor.take(2)  # schema id
-            topic = cursor.text()
-            encoding = cursor.text()
-        except _Corrupt as exc:
-            raise self._corrupt(offset, f"a channel record is malformed: {exc}") from None
+            channel, topic, encoding = channel_record(block, body, end)
+        except Corrupt as exc:
+            raise self._corrupt(offset, str(exc)) from None
         channels[channel] = topic
         if topic == EVENTS_TOPIC:
             if encoding != "json":
@@ -626,7 +537,7 @@ class LogReader:
     def _bad_event(
         self, block: bytes, body: int, offset: int, index: int, why: str
     ) -> MalformedEventError:
-        sequence = _U32.unpack_from(block, body + 2)[0]
+        sequence = U32.unpack_from(block, body + 2)[0]
         why = " ".join(why.split())[:200]
         return MalformedEventError(
             f"{self.path}: event #{index} (message sequence {sequence}, in the chunk at byte "
