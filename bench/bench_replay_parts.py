@@ -9,7 +9,11 @@ show what a faster replay would have to make cheaper. Measured, best of
   ``.rrd`` in a temporary folder), whole and with each group of tracks left
   out (its handlers made no-ops), so that each group's share is the difference;
 * the audit: the verifier's checker over events already decoded, and the graph
-  over the kinds of event it reads.
+  over the kinds of event it reads;
+* for comparison, the columnar alternative to the state tracks' handlers: the
+  state events' columns taken with comprehensions and split per process with
+  numpy (what a pass over columns would still pay in Python, since msgspec
+  decodes to objects: compare with the state and buffer tracks' share).
 
     python bench/bench_replay_parts.py --log PATH [--repeat 3]
 
@@ -28,11 +32,14 @@ from pathlib import Path
 from typing import Any
 
 import networkx as nx
+import numpy as np
+import pyarrow as pa
 
 from yamabico.replay import SaveTarget, audit, replay_events
 from yamabico.replay.logtext import RcsLog
 from yamabico.replay.rcs import RcsTracks
 from yamabico.replay.world import TOPICS, WorldTracks
+from yamabico.trace.events import State
 from yamabico.trace.reader import open_log
 from yamabico.verify import Checker, build_graph
 
@@ -58,6 +65,23 @@ def best(work: Callable[[], Any], repeat: int) -> float:
         times.append(time.perf_counter() - start)
         gc.enable()
     return min(times)
+
+
+def columnar_states(events: list[Any], batch: int = 1 << 16) -> None:
+    """The state lanes' columns, per process, by comprehensions and numpy, batch by batch."""
+    for i in range(0, len(events), batch):
+        states = [e for e in events[i : i + batch] if type(e) is State]
+        t = np.fromiter([e.t for e in states], np.int64, len(states))
+        seq = np.fromiter([e.seq for e in states], np.int64, len(states))
+        to = pa.array([e.to for e in states])
+        codes: dict[tuple[str, int], int] = {}
+        lane = np.fromiter(
+            [codes.setdefault((e.pu, e.pid), len(codes)) for e in states], np.int64, len(states)
+        )
+        order = np.argsort(lane, kind="stable")
+        for k in range(len(codes)):
+            rows = order[lane[order] == k]
+            _ = t[rows], seq[rows], to.take(pa.array(rows))
 
 
 def main() -> None:
@@ -103,6 +127,7 @@ def main() -> None:
     t_check = best(check, args.repeat)
     kept = [e for e in events if type(e) in audit.GRAPH_KINDS]
     t_graph = best(lambda: build_graph(kept), args.repeat)
+    t_columns = best(lambda: columnar_states(events), args.repeat)
     print(f"log: {len(events):,} events, {len(records) - len(events):,} /sim messages")
     print(f"reading (decode every record)       {t_read:6.2f} s")
     print(f"the rows (replay pass, decoded)     {t_rows:6.2f} s")
@@ -110,6 +135,7 @@ def main() -> None:
         print(f"  of which {group:24s} {t_rows - t:6.2f} s")
     print(f"the checker (decoded events)        {t_check:6.2f} s")
     print(f"the graph (the kinds it reads)      {t_graph:6.2f} s")
+    print(f"state lanes as columns (comparison) {t_columns:6.2f} s")
 
 
 if __name__ == "__main__":
