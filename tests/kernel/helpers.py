@@ -57,4 +57,4 @@ def statuses(events: Iterable[Event], svc: str | None = None) -> list[tuple[int,
 
 def kinds(events: Iterable[Event]) -> list[str]:
     """The kind of every event, in order."""
-    return [type(e).__struct_config__.tag for e in events]  # type: ignore[attr-defined]
+    return [str(type(e).__struct_config__.tag) for e in events]
