@@ -433,6 +433,22 @@ def test_exactly_once_accepts_messages_still_in_transit_at_the_end(base: list[Ev
     assert report.ok, [str(v) for r in report.invariants for v in r.violations]
 
 
+def _renamed(events: Sequence[Event], field: str, old: int, new: int) -> list[Event]:
+    """The trace with every ``field`` (``msg`` or ``buf``) equal to ``old`` set to ``new``."""
+    return [
+        msgspec.structs.replace(e, **{field: new}) if getattr(e, field, None) == old else e
+        for e in events
+    ]
+
+
+def test_exactly_once_fails_on_a_message_id_used_again_after_it_closed(
+    base: list[Event],
+) -> None:
+    out = _renamed(base, "msg", 6, 2)  # message 2 was received long before
+    assert_only(verify(out), "exactly-once-delivery", [find(out, "msg_send", msg=2, nth=1)])
+    assert verify(_renamed(base, "msg", 6, 99)).ok  # the same trace with a fresh id
+
+
 # -- buffers-freed -------------------------------------------------------------------------
 
 
@@ -444,6 +460,14 @@ def test_buffers_freed_fails_on_a_source_buffer_kept_after_the_link(base: list[E
 def test_buffers_freed_fails_on_a_double_free(base: list[Event]) -> None:
     i = find(base, "buf_free", buf=3)
     assert_only(verify(insert(base, i + 1, base[i])), "buffers-freed", [i + 1])
+
+
+def test_buffers_freed_fails_on_a_buffer_id_used_again_after_it_was_freed(
+    base: list[Event],
+) -> None:
+    out = _renamed(base, "buf", 8, 2)  # buffer 2 was freed long before
+    assert_only(verify(out), "buffers-freed", [find(out, "buf_alloc", buf=2, nth=1)])
+    assert verify(_renamed(base, "buf", 8, 99)).ok
 
 
 def test_buffers_freed_fails_on_a_free_before_the_receiver_took_it(base: list[Event]) -> None:

@@ -33,6 +33,16 @@ def on_buf_alloc(c: Checker, ev: BufAlloc) -> None:
             f"buffer {ev.buf} is allocated again while still held (allocated at seq {held.seq})",
         )
         return
+    if not c.buf_ids.add(ev.buf):
+        c.fail(  # (then followed as a new buffer)
+            inv.BUFFERS_FREED,
+            ev.seq,
+            ev.t,
+            ev.pu,
+            None,
+            f"buffer id {ev.buf} is allocated again after it was freed: buffer ids are "
+            "unique within the run",
+        )
     c.bufs[ev.buf] = BufState(ev.buf, ev.pu, ev.msg, ev.seq, ev.t)
 
 

@@ -33,6 +33,7 @@ from yamabico.trace.events import (
 )
 from yamabico.verify import buffers, hierarchy, messages, procs
 from yamabico.verify import invariants as inv
+from yamabico.verify.ids import UsedIds
 from yamabico.verify.occupancy import Occupancy
 from yamabico.verify.report import MAX_STORED, InvariantResult, Report, Violation
 from yamabico.verify.state import BufState, MsgState, Pair, ProcState, PUState
@@ -58,6 +59,8 @@ class Checker:
         self.pus: dict[str, PUState] = {}
         self.msgs: dict[int, MsgState] = {}  # open messages: sent, not yet received
         self.bufs: dict[int, BufState] = {}  # held buffers
+        self.msg_ids = UsedIds()  # every message id sent so far
+        self.buf_ids = UsedIds()  # every buffer id allocated so far
         self.pairs: dict[tuple[str, int, str, int], Pair] = {}
         self.counts = [0] * len(inv.IDS)
         self.stored: list[list[Violation]] = [[] for _ in inv.IDS]

@@ -87,16 +87,26 @@ def on_msg_send(c: Checker, ev: MsgSend) -> None:
             f"{who(sender)} sends message {ev.msg} to {_addr(dst_pu, dst_pid)}, which is not "
             "its child or server and has not sent it a message",
         )
-    if ev.msg in c.msgs:
-        c.fail(
+    if not c.msg_ids.add(ev.msg):
+        if ev.msg in c.msgs:
+            c.fail(
+                inv.EXACTLY_ONCE_DELIVERY,
+                seq,
+                t,
+                ev.pu,
+                src_pid,
+                f"message id {ev.msg} is sent again while the first message {ev.msg} is still open",
+            )
+            return
+        c.fail(  # (then followed as a new message: its own events are judged as its own)
             inv.EXACTLY_ONCE_DELIVERY,
             seq,
             t,
             ev.pu,
             src_pid,
-            f"message id {ev.msg} is sent again while the first message {ev.msg} is still open",
+            f"message id {ev.msg} is used again after its first message was received: "
+            "message ids are unique within the run",
         )
-        return
     key = (src_pu, src_pid, dst_pu, dst_pid)
     pair = c.pairs.get(key)
     if pair is None:

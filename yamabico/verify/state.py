@@ -1,5 +1,6 @@
 """What the verifier remembers while it streams a log: one record per process,
-per processing unit, per open message and per held buffer.
+per processing unit, per open message and per held buffer (and the ids used so
+far, as runs: :mod:`yamabico.verify.ids`).
 
 Discussion: memory is bounded by the machine (processes, sender/receiver pairs)
 and by what is *open* at a moment (messages not yet received, buffers not yet
