@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import weakref
 from collections.abc import Callable
 from typing import Any
 
@@ -81,6 +82,25 @@ def _reschedule_without_preemption(self: Machine, pu: ProcessingUnit) -> None:
         self._dispatch(top, pu)
 
 
+def _plant_buffer_ids_recycled(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Hand out a freed buffer's id again, as a slot allocator would: ids stop being
+    unique within the run, though no id is ever held twice."""
+    freed: weakref.WeakKeyDictionary[Machine, list[int]] = weakref.WeakKeyDictionary()
+    free_buffer: Callable[..., None] = transport.free_buffer
+    new_buf: Callable[[Machine], int] = Machine.new_buf
+
+    def free_and_keep(m: Machine, pu: ProcessingUnit, buf: int) -> None:
+        free_buffer(m, pu, buf)
+        freed.setdefault(m, []).append(buf)
+
+    def recycled(self: Machine) -> int:
+        spare = freed.get(self)
+        return spare.pop() if spare else new_buf(self)
+
+    monkeypatch.setattr(transport, "free_buffer", free_and_keep)
+    monkeypatch.setattr(Machine, "new_buf", recycled)
+
+
 def plant(monkeypatch: pytest.MonkeyPatch, bug: str) -> None:
     """Plant one kernel bug by name."""
     if bug == "buffer-not-freed":
@@ -99,6 +119,8 @@ def plant(monkeypatch: pytest.MonkeyPatch, bug: str) -> None:
         monkeypatch.setattr(transport, "deliver", twice)
     elif bug == "preemption-skipped":
         monkeypatch.setattr(Machine, "_reschedule", _reschedule_without_preemption)
+    elif bug == "buffer-ids-recycled":
+        _plant_buffer_ids_recycled(monkeypatch)
     else:
         raise ValueError(bug)
 
@@ -110,6 +132,7 @@ BUGS: dict[str, str] = {
     "lower-priority-dispatched": "priority-dispatch",
     "message-delivered-twice": "exactly-once-delivery",
     "preemption-skipped": "priority-dispatch",
+    "buffer-ids-recycled": "buffers-freed",
 }
 
 
