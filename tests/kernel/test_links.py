@@ -7,7 +7,7 @@ from typing import Any
 
 from tests.kernel.helpers import echo, idle, kinds, machine
 from yamabico.kernel import SVC, Context, CostModel, Send, Wait
-from yamabico.trace.events import LinkRx, LinkTx, MsgDeliver, MsgReceive
+from yamabico.trace.events import LinkRx, LinkTx, MsgDeliver, MsgReceive, Svc
 
 
 def burst(ctx: Context) -> Generator[SVC, Any, None]:
@@ -55,10 +55,10 @@ def test_a_full_destination_pool_holds_the_message_in_the_link() -> None:
     m.add_process("sonar", 1, "CHILD", slow, priority=1)
     m.run(100_000)
     delivered = [e.msg for e in sink.events if isinstance(e, MsgDeliver)]
-    sends = [e for e in sink.events if type(e).__name__ == "Svc" and e.svc == "send"]  # type: ignore[union-attr]
+    sends = [e for e in sink.events if isinstance(e, Svc) and e.svc == "send"]
     # The source pool holds one message at a time, so later sends get ENOBUF while the
     # first is held; but no message that was accepted is ever lost.
-    accepted = sum(1 for e in sends if e.status == "ok")  # type: ignore[union-attr]
+    accepted = sum(1 for e in sends if e.status == "ok")
     assert accepted >= 2 and len(delivered) == accepted
 
 

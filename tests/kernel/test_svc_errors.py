@@ -9,6 +9,7 @@ import pytest
 
 from tests.kernel.helpers import idle, machine, statuses
 from yamabico.kernel import SVC, Alarm, Compute, Context, Io, Send, Wait
+from yamabico.trace.events import MsgSend
 
 
 def one_call(call: Any) -> Any:
@@ -69,4 +70,4 @@ def test_an_exhausted_pool_returns_enobuf_and_nothing_is_sent() -> None:
     m.add_process("brain", 2, "SLOW", idle, priority=1)
     m.run(100_000)
     assert results == ["ok", "ok", "ENOBUF"]
-    assert [e.msg for e in sink.events if type(e).__name__ == "MsgSend"] == [1, 2]
+    assert [e.msg for e in sink.events if isinstance(e, MsgSend)] == [1, 2]

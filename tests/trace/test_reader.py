@@ -19,7 +19,8 @@ from tests.trace.strategies import any_event, ping_pong, renumber, write_log
 from yamabico.errors import NotALogError
 from yamabico.trace import events as ev
 from yamabico.trace.events import Event
-from yamabico.trace.reader import MAGIC, MalformedEventError, open_log
+from yamabico.trace.mcapfile import MAGIC
+from yamabico.trace.reader import MalformedEventError, open_log
 
 RUN_META = {"format_version": "1", "scenario": "foreign", "seed": "3", "yamabico_version": "x"}
 _settings = settings(

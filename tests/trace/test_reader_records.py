@@ -17,7 +17,8 @@ from tests.trace.test_reader import RUN_META, foreign_log, metadata_end
 from yamabico.errors import NotALogError
 from yamabico.trace import events as ev
 from yamabico.trace.events import Event
-from yamabico.trace.reader import MAGIC, MalformedEventError, open_log
+from yamabico.trace.mcapfile import MAGIC
+from yamabico.trace.reader import MalformedEventError, open_log
 from yamabico.trace.writer import McapWriter
 
 TOPICS = ("/sim/pose", "/sim/note")
