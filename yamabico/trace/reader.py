@@ -3,8 +3,9 @@
 MCAP is a simple format (``docs/trace-format.md``): a magic, then records of
 ``opcode (u8), length (u64), body``. A chunk record holds zstd-compressed
 schema, channel and message records (:mod:`yamabico.trace.mcapfile` knows
-them). This module walks the records itself rather than through
-``mcap.reader``, for two reasons. Speed: the ``mcap``
+them; :mod:`yamabico.trace.loghead` reads what a log says before its events).
+This module walks the records itself rather than through ``mcap.reader``, for
+two reasons. Speed: the ``mcap``
 reader builds a dataclass per record and orders messages through a heap; merely
 iterating with it is 6-10x slower than iterating *and* decoding here
 (``bench/bench_read.py``), and the verifier's budget is measured against it.
@@ -39,33 +40,25 @@ import msgspec
 from yamabico.errors import NotALogError
 from yamabico.trace import events
 from yamabico.trace.events import Event, RunEnd
+from yamabico.trace.loghead import check_length, corrupt, note_channel, read_body, read_head
 from yamabico.trace.mcapfile import (
-    ATTACHMENT,
     CHANNEL,
     CHUNK,
     DATA_END,
     FOOTER,
-    FOOTER_BYTES,
-    HEADER,
-    MAGIC,
-    MAX_RECORD_BYTES,
     MESSAGE,
     MESSAGE_FIELDS,
     MESSAGE_HEAD,
-    METADATA,
     RECORD,
     RECORD_CHANNEL,
     SCHEMA,
     U16,
     U32,
-    U64,
-    Body,
     Corrupt,
     MissingCodec,
-    channel_record,
     chunk_records,
 )
-from yamabico.trace.writer import EVENTS_TOPIC, METADATA_NAME, SCENARIO_ATTACHMENT
+from yamabico.trace.writer import EVENTS_TOPIC
 
 #: The largest kernel event: the biggest real one is well under 2 KiB.
 MAX_EVENT_BYTES: Final = 2**20
@@ -88,19 +81,19 @@ class LogReader:
 
     def __init__(self, path: str | os.PathLike[str]) -> None:
         self.path = os.fspath(path)
+        with self._open() as f:
+            head = read_head(f, self.path)
         #: The ``yamabico.run`` metadata: format_version, scenario, seed, yamabico_version, ...
-        self.metadata: dict[str, str] = {}
+        self.metadata: dict[str, str] = head.metadata
         #: The scenario TOML the run was made from, when the log carries it.
-        self.scenario_text: str | None = None
-        self._data_start = 0
-        self._finished = False  # the file ends with a footer and the magic
+        self.scenario_text: str | None = head.scenario_text
+        self._data_start = head.data_start
+        self._finished = head.finished  # the file ends with a footer and the magic
+        self._events_channel_known = head.events_channel_known  # the summary lists /rcs/events
         self._complete: bool | None = None
         self._problem: str | None = None
         self._pass_cut: str | None = None
-        self._events_channel_known = False  # the summary lists /rcs/events
         self._counts: dict[str, int] = {}
-        with self._open() as f:
-            self._scan_head(f)
 
     # -- public API --------------------------------------------------------
 
@@ -129,13 +122,13 @@ class LogReader:
                 try:
                     opcode, length = RECORD.unpack_from(block, pos)
                 except struct.error:
-                    raise self._corrupt(offset, "a record header is cut") from None
+                    raise corrupt(self.path, offset, "a record header is cut") from None
                 body = pos + 9
                 pos = body + length
                 if pos > end:
-                    raise self._corrupt(offset, "a record runs past the end of its chunk")
+                    raise corrupt(self.path, offset, "a record runs past the end of its chunk")
                 if opcode == CHANNEL:
-                    self._channel(block, body, pos, offset, channels, set())
+                    note_channel(self.path, block, body, pos, offset, channels, set())
                     channel = U16.unpack_from(block, body)[0]
                     topic = channels[channel]
                     if (topic in wanted) if wanted is not None else topic != EVENTS_TOPIC:
@@ -200,15 +193,15 @@ class LogReader:
                         try:
                             opcode, length = unpack_record(block, pos)
                         except struct.error:
-                            raise self._corrupt(offset, "a record header is cut") from None
+                            raise corrupt(self.path, offset, "a record header is cut") from None
                         channel = -1
                     body = pos + 9
                     pos = body + length
                     if pos > end:
-                        raise self._corrupt(offset, "a record runs past the end of its chunk")
+                        raise corrupt(self.path, offset, "a record runs past the end of its chunk")
                     if opcode == MESSAGE:
                         if length < MESSAGE_HEAD:
-                            raise self._corrupt(offset, "a message record is too short")
+                            raise corrupt(self.path, offset, "a message record is too short")
                         if channel in event_ids:
                             if length > largest:
                                 raise self._bad_event(
@@ -238,7 +231,7 @@ class LogReader:
                             add((channels[channel], log_time // 1000, obj))
                             messages += 1
                     elif opcode == CHANNEL:
-                        self._channel(block, body, pos, offset, channels, event_ids)
+                        note_channel(self.path, block, body, pos, offset, channels, event_ids)
                         channel = U16.unpack_from(block, body)[0]
                         topic = channels[channel]
                         if channel in event_ids:
@@ -307,111 +300,6 @@ class LogReader:
         except OSError as exc:
             raise NotALogError(f"{path}: cannot read it ({exc.strerror})") from None
 
-    def _scan_head(self, f: BinaryIO) -> None:
-        """Check the magic and header, find the metadata and scenario; skip chunks unread."""
-        size = os.fstat(f.fileno()).st_size
-        magic = f.read(len(MAGIC))
-        if magic != MAGIC:
-            if magic and MAGIC.startswith(magic):
-                raise NotALogError(f"{self.path} is cut short before its MCAP header")
-            raise NotALogError(
-                f"{self.path} is not an MCAP file (it does not start with the MCAP magic)"
-            )
-        head = f.read(9)
-        if len(head) == 9 and RECORD.unpack(head)[0] != HEADER:
-            raise NotALogError(f"{self.path} is not a readable MCAP file (no header record)")
-        tail = b""
-        if size >= 2 * len(MAGIC) + FOOTER_BYTES + 9:
-            f.seek(size - len(MAGIC) - FOOTER_BYTES)
-            tail = f.read(len(MAGIC) + FOOTER_BYTES)
-            self._finished = tail[FOOTER_BYTES:] == MAGIC and tail[:9] == RECORD.pack(FOOTER, 20)
-        self._data_start = len(MAGIC)
-        summary_topics: list[str] | None = None
-        if self._finished:
-            summary_topics = self._summary_topics(f, tail, size)
-        run: dict[str, str] | None = None
-        cut = False
-        offset = self._data_start
-        while True:
-            f.seek(offset)
-            head = f.read(9)
-            if len(head) < 9:
-                cut = True
-                break
-            opcode, length = RECORD.unpack(head)
-            if opcode in (DATA_END, FOOTER):
-                break
-            if opcode in (METADATA, ATTACHMENT):
-                body = self._read_body(f, offset, opcode, length)
-                if body is None:
-                    cut = True
-                    break
-                try:
-                    cursor = Body(body)
-                    if opcode == METADATA:
-                        name = cursor.text()
-                        if name == METADATA_NAME and run is None:
-                            run = cursor.string_map()
-                    else:
-                        cursor.take(16)  # log time, create time
-                        if cursor.text() == SCENARIO_ATTACHMENT and self.scenario_text is None:
-                            cursor.text()  # media type
-                            data = cursor.take(cursor.u64())
-                            self.scenario_text = data.decode("utf-8", errors="replace")
-                except Corrupt as exc:
-                    raise self._corrupt(offset, str(exc)) from None
-                if run is not None and self.scenario_text is not None:
-                    break
-            offset += 9 + length
-            if offset > size:
-                cut = True
-                break
-        if run is None:
-            if cut or not self._finished:
-                raise NotALogError(
-                    f"{self.path} is cut short before its '{METADATA_NAME}' metadata: "
-                    "nothing in it can be read as a yamabico log"
-                )
-            raise NotALogError(
-                f"{self.path} is an MCAP file but not a yamabico log "
-                f"(it has no '{METADATA_NAME}' metadata)"
-            )
-        version = run.get("format_version")
-        if version != events.FORMAT_VERSION:
-            raise NotALogError(
-                f"{self.path} has trace format_version {version!r}; this yamabico reads "
-                f"format {events.FORMAT_VERSION!r} (use a matching yamabico version)"
-            )
-        self.metadata = run
-        if summary_topics is not None:
-            if EVENTS_TOPIC not in summary_topics:
-                raise NotALogError(
-                    f"{self.path} is not a yamabico log: it has no '{EVENTS_TOPIC}' channel"
-                )
-            # (an mcap Writer leaves a channel without messages out of the data section)
-            self._events_channel_known = True
-
-    def _summary_topics(self, f: BinaryIO, tail: bytes, size: int) -> list[str] | None:
-        """The topics of the channels the summary section repeats; None without a summary."""
-        summary_start = U64.unpack_from(tail, 9)[0]
-        footer_at = size - len(MAGIC) - FOOTER_BYTES
-        if summary_start == 0 or not len(MAGIC) < summary_start <= footer_at:
-            return None
-        if footer_at - summary_start > MAX_RECORD_BYTES:
-            raise self._corrupt(summary_start, "the summary section is over the size limit")
-        f.seek(summary_start)
-        summary = f.read(footer_at - summary_start)
-        channels: dict[int, str] = {}
-        pos = 0
-        while pos + 9 <= len(summary):
-            opcode, length = RECORD.unpack_from(summary, pos)
-            body, pos = pos + 9, pos + 9 + length
-            if pos > len(summary):
-                raise self._corrupt(summary_start, "a summary record runs past the footer")
-            if opcode == CHANNEL:
-                self._channel(summary, body, pos, summary_start, channels, set())
-        return list(channels.values())
-
     # -- streaming -------------------------------------------------------------
 
     def _blocks(self) -> Iterator[tuple[int, bytes]]:
@@ -445,7 +333,7 @@ class LogReader:
                 following = offset + 9 + length
                 wanted = opcode in (CHUNK, MESSAGE, CHANNEL, SCHEMA)
                 if wanted:
-                    self._check_length(offset, opcode, length)
+                    check_length(self.path, offset, opcode, length)
                 if following > size:
                     cut = (
                         f"the file is cut short at byte {size}, inside the record at byte "
@@ -453,7 +341,7 @@ class LogReader:
                     )
                     break
                 if wanted:
-                    body = self._read_body(f, offset, opcode, length)
+                    body = read_body(f, self.path, offset, opcode, length)
                     if body is None:  # the file shrank under us
                         cut = f"the file is cut short inside the record at byte {offset}"
                         break
@@ -463,52 +351,16 @@ class LogReader:
                 offset = following
         self._pass_cut = cut
 
-    def _check_length(self, offset: int, opcode: int, length: int) -> None:
-        """Refuse to read a record over the size limit (a corrupt length field)."""
-        if length > MAX_RECORD_BYTES:
-            raise NotALogError(
-                f"{self.path}: the record at byte {offset} (opcode {opcode:#04x}) is "
-                f"{length} bytes, over the {MAX_RECORD_BYTES >> 20} MiB limit"
-            )
-
-    def _read_body(self, f: BinaryIO, offset: int, opcode: int, length: int) -> bytes | None:
-        """Read one record's body; None if the file ends first."""
-        self._check_length(offset, opcode, length)
-        body = f.read(length)
-        return body if len(body) == length else None
-
     def _unchunk(self, body: bytes, offset: int) -> bytes:
         """The records inside a chunk, decompressed and checked against its CRC."""
         try:
             return chunk_records(body)
         except Corrupt as exc:
-            raise self._corrupt(offset, str(exc)) from None
+            raise corrupt(self.path, offset, str(exc)) from None
         except MissingCodec as exc:
             raise NotALogError(
                 f"{self.path} has {exc} chunks: install the '{exc}' package to read it"
             ) from None
-
-    def _channel(
-        self,
-        block: bytes,
-        body: int,
-        end: int,
-        offset: int,
-        channels: dict[int, str],
-        event_ids: set[int],
-    ) -> None:
-        """Note a channel record; an ``/rcs/events`` channel must carry JSON."""
-        try:
-            channel, topic, encoding = channel_record(block, body, end)
-        except Corrupt as exc:
-            raise self._corrupt(offset, str(exc)) from None
-        channels[channel] = topic
-        if topic == EVENTS_TOPIC:
-            if encoding != "json":
-                raise NotALogError(
-                    f"{self.path}: channel '{EVENTS_TOPIC}' is not JSON-encoded ({encoding!r})"
-                )
-            event_ids.add(channel)
 
     def _conclude(self, has_events_channel: bool, last: Event | None) -> None:
         """After a full pass: is the log complete, and if not, why."""
@@ -530,9 +382,6 @@ class LogReader:
         self._complete = problem is None
 
     # -- errors ----------------------------------------------------------------
-
-    def _corrupt(self, offset: int, why: str) -> NotALogError:
-        return NotALogError(f"{self.path}: the record at byte {offset} is corrupt: {why}")
 
     def _bad_event(
         self, block: bytes, body: int, offset: int, index: int, why: str
