@@ -28,7 +28,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import resource
 import subprocess
 import sys
 import tempfile
@@ -65,24 +64,28 @@ def record_ring(path: Path, events: int) -> int:
     return record(scenario, 0, path, duration_us=round(duration_s * 1e6)).events
 
 
-def best(argv: list[str], repeat: int, env: dict[str, str]) -> tuple[float, float]:
-    """The best wall time [s] of ``repeat`` runs of a command and that run's processor time
-    [s]; fail loudly if it fails."""
+def best(argv: list[str], repeat: int, env: dict[str, str]) -> tuple[float, float, float]:
+    """The best wall time [s] of ``repeat`` runs of a command, that run's processor time
+    [s], and the largest peak RSS of any run [MiB]; fail loudly if it fails.
+
+    Processor time and RSS are the command's and those of the processes it waited
+    for (the replay's second process): ``wait4``'s accounting."""
     runs = []
+    peak_kib = 0
     for _ in range(repeat):
-        before = _children_cpu()
-        start = time.perf_counter()
-        done = subprocess.run(argv, capture_output=True, env=env, check=False)
-        runs.append((time.perf_counter() - start, _children_cpu() - before))
-        if done.returncode != 0:
-            sys.exit(f"{' '.join(argv)} failed:\n{done.stderr.decode(errors='replace')}")
-    return min(runs)
-
-
-def _children_cpu() -> float:
-    """User + system time [s] of the finished child processes (and theirs) so far."""
-    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
-    return usage.ru_utime + usage.ru_stime
+        with tempfile.TemporaryFile() as err:
+            start = time.perf_counter()
+            process = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=err, env=env)
+            _, status, usage = os.wait4(process.pid, 0)
+            wall = time.perf_counter() - start
+            process.returncode = os.waitstatus_to_exitcode(status)
+            if process.returncode != 0:
+                err.seek(0)
+                sys.exit(f"{' '.join(argv)} failed:\n{err.read().decode(errors='replace')}")
+        runs.append((wall, usage.ru_utime + usage.ru_stime))
+        peak_kib = max(peak_kib, usage.ru_maxrss)  # (KiB on Linux)
+    wall, cpu = min(runs)
+    return wall, cpu, peak_kib / 1024
 
 
 def read_only(path: Path, repeat: int) -> float:
@@ -120,22 +123,28 @@ def main() -> None:
         rrd = str(folder / "out.rrd")
         replay = [sys.executable, "-m", "yamabico", "replay", str(log), "--save", rrd, "-q"]
         convert = [rerun_executable(), "mcap", "convert", str(log), "-o", rrd]
-        t_convert, cpu_convert = best(convert, args.repeat, env)
-        t_replay, cpu_replay = best(replay, args.repeat, env)
-        t_fast, cpu_fast = best([*replay, "--no-verify"], args.repeat, env)
+        t_convert, cpu_convert, rss_convert = best(convert, args.repeat, env)
+        t_replay, cpu_replay, rss_replay = best(replay, args.repeat, env)
+        t_fast, cpu_fast, rss_fast = best([*replay, "--no-verify"], args.repeat, env)
         t_read = read_only(log, args.repeat)
         worker = [sys.executable, "-m", WORKER, AUDIT, str(log), "1000"]
-        t_audit, cpu_audit = best(worker, args.repeat, env)
-        print(f"{'':28s}{'wall':>9s}  {'ratio':>6s}  {'cpu':>7s}")
-        print(f"rerun mcap convert          {t_convert:7.2f} s  {'':6s}  {cpu_convert:5.2f} s")
-        for label, t, cpu in (
-            ("yamabico replay", t_replay, cpu_replay),
-            ("yamabico replay --no-verify", t_fast, cpu_fast),
+        t_audit, cpu_audit, rss_audit = best(worker, args.repeat, env)
+        print(f"{'':28s}{'wall':>9s}  {'ratio':>6s}  {'cpu':>7s}  {'peak RSS':>9s}")
+        print(
+            f"rerun mcap convert          {t_convert:7.2f} s  {'':6s}  {cpu_convert:5.2f} s  "
+            f"{rss_convert:5.0f} MiB"
+        )
+        for label, t, cpu, rss in (
+            ("yamabico replay", t_replay, cpu_replay, rss_replay),
+            ("yamabico replay --no-verify", t_fast, cpu_fast, rss_fast),
         ):
-            print(f"{label:28s}{t:7.2f} s  {t / t_convert:5.2f}x  {cpu:5.2f} s")
+            print(f"{label:28s}{t:7.2f} s  {t / t_convert:5.2f}x  {cpu:5.2f} s  {rss:5.0f} MiB")
         print(f"reading the events only     {t_read:7.2f} s  {t_read / t_convert:5.2f}x")
         ratio = t_audit / t_convert
-        print(f"the audit process alone     {t_audit:7.2f} s  {ratio:5.2f}x  {cpu_audit:5.2f} s")
+        print(
+            f"the audit process alone     {t_audit:7.2f} s  {ratio:5.2f}x  {cpu_audit:5.2f} s  "
+            f"{rss_audit:5.0f} MiB"
+        )
         cores = os.cpu_count() or 1
         floor = cpu_replay / cores
         print(
