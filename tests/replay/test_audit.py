@@ -10,10 +10,9 @@ import pytest
 
 from tests.replay.helpers import small_machine
 from tests.trace.strategies import ping_pong
-from tests.trace.test_reader import foreign_log
+from tests.trace.test_reader import bad_fourth_event_log
 from yamabico.replay import audit
 from yamabico.replay.audit import GRAPH, VERIFY, Background, graph_file, verify_file
-from yamabico.trace import events as ev
 from yamabico.trace.reader import open_log
 from yamabico.trace.writer import McapWriter
 from yamabico.verify import build_graph, verify
@@ -80,9 +79,7 @@ def test_a_cut_log_is_audited_up_to_where_it_can_be_read(tmp_path: Path) -> None
 
 
 def test_a_log_with_a_malformed_event_is_audited_up_to_it(tmp_path: Path) -> None:
-    good = [ev.encode(e) for e in ping_pong(1)[:3]]
-    bad = b'{"kind":"buf_free","seq":3,"t":2,"pu":"a"}'
-    path = foreign_log(tmp_path / "bad.mcap", [*good, bad, *good], chunk_size=100)
+    path = bad_fourth_event_log(tmp_path / "bad.mcap")
     report, graph = audit.audit_file(str(path), 1000)
     assert report.events == 3
     assert report == verify(ping_pong(1)[:3], window_ms=1000)

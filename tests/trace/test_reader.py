@@ -273,18 +273,27 @@ def test_an_unsupported_format_version(tmp_path: Path) -> None:
         open_log(path)
 
 
+#: An event missing a required field (``buf``).
+MISSING_FIELD: bytes = b'{"kind":"buf_free","seq":3,"t":2,"pu":"a"}'
+
+
+def bad_fourth_event_log(path: Path, bad: bytes = MISSING_FIELD) -> Path:
+    """A log of three good events, ``bad``, then three good ones, in chunks of ~100 bytes."""
+    good = [ev.encode(e) for e in ping_pong(1)[:3]]
+    return foreign_log(path, [*good, bad, *good], chunk_size=100)
+
+
 @pytest.mark.parametrize(
     ("bad", "why"),
     [
         (b'{"kind":"buf_free","seq":3,"t":2,"pu":"a",', "truncated"),
-        (b'{"kind":"buf_free","seq":3,"t":2,"pu":"a"}', "missing required field `buf`"),
+        (MISSING_FIELD, "missing required field `buf`"),
         (b'{"kind":"buf_free","seq":3,"t":"2","pu":"a","buf":1}', "Expected `int`"),
         (b"\xff\xfe", "malformed"),
     ],
 )
 def test_a_malformed_event_is_named_by_its_position(tmp_path: Path, bad: bytes, why: str) -> None:
-    good = [ev.encode(e) for e in ping_pong(1)[:3]]
-    path = foreign_log(tmp_path / "bad.mcap", [*good, bad, *good], chunk_size=100)
+    path = bad_fourth_event_log(tmp_path / "bad.mcap", bad)
     read: list[Event] = []
     with open_log(path) as log, pytest.raises(MalformedEventError) as info:
         read.extend(log.events())
@@ -429,9 +438,7 @@ def test_event_batches_are_the_events_a_chunk_at_a_time(tmp_path: Path) -> None:
 
 
 def test_event_batches_give_the_events_before_an_error_then_the_error(tmp_path: Path) -> None:
-    good = [ev.encode(e) for e in ping_pong(1)[:3]]
-    bad = b'{"kind":"buf_free","seq":3,"t":2,"pu":"a"}'
-    path = foreign_log(tmp_path / "bad.mcap", [*good, bad, *good], chunk_size=100)
+    path = bad_fourth_event_log(tmp_path / "bad.mcap")
     read: list[list[Event]] = []
     with open_log(path) as log, pytest.raises(MalformedEventError, match="event #3"):
         read.extend(log.event_batches())

@@ -23,7 +23,7 @@ import sys
 import tempfile
 from collections.abc import Iterable, Iterator
 from itertools import chain
-from typing import IO, TYPE_CHECKING, Any, Final, get_args
+from typing import IO, TYPE_CHECKING, Any, Final, TypeVar, get_args
 
 from yamabico.errors import YamabicoError
 from yamabico.replay import collector
@@ -49,21 +49,21 @@ GRAPH_KINDS: Final = frozenset({ev.Proc, ev.State, ev.MsgSend, ev.MsgReceive, ev
 #: Every kind of event: what the verifier reads.
 ALL_KINDS: Final = frozenset(get_args(Event))
 
+T = TypeVar("T")
 
-def until_failure(events: Iterable[Event]) -> Iterator[Event]:
-    """The events up to where the source fails (the replay's pass reports why)."""
+
+def until_failure(items: Iterable[T]) -> Iterator[T]:
+    """The events (or batches of events) up to where the source fails (the replay's
+    pass reports why)."""
     try:
-        yield from events
+        yield from items
     except YamabicoError:
         return
 
 
 def _batches(log: LogReader) -> Iterator[list[Event]]:
     """The events of a log, a list per chunk, up to where it can be read."""
-    try:
-        yield from log.event_batches()
-    except YamabicoError:
-        return
+    return until_failure(log.event_batches())
 
 
 def verify_file(path: str, window_ms: int) -> Report:

@@ -5,10 +5,10 @@ MCAP is a simple format (``docs/trace-format.md``): a magic, then records of
 schema, channel and message records (:mod:`yamabico.trace.mcapfile` knows
 them; :mod:`yamabico.trace.loghead` reads what a log says before its events).
 This module walks the records itself rather than through ``mcap.reader``, for
-two reasons. Speed: the ``mcap``
-reader builds a dataclass per record and orders messages through a heap; merely
-iterating with it is 6-10x slower than iterating *and* decoding here
-(``bench/bench_read.py``), and the verifier's budget is measured against it.
+two reasons. Speed: the ``mcap`` reader builds a dataclass per record and
+orders messages through a heap; merely iterating with it is 6-10x slower than
+iterating *and* decoding here (``bench/bench_read.py``), and the verifier's
+budget is measured against it.
 Truncation: it raises on a file cut short, which must read as *incomplete*.
 The tests check this parser against ``mcap``'s readers on the same files.
 
