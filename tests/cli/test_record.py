@@ -91,3 +91,27 @@ def test_scenarios_lists_every_built_in(capsys: pytest.CaptureFixture[str]) -> N
     for name in ("corridor", "l-corner", "right-turn", "dead-end", "crossing", "maze", "relay"):
         assert name in out
     assert "maze (default)" in out
+
+
+def test_no_foxglove_records_only_the_trace_and_the_simulator(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from yamabico.trace.reader import open_log
+
+    topics = {}
+    for flag in ([], ["--no-foxglove"]):
+        out_path = tmp_path / f"c{len(flag)}.mcap"
+        code, _out, err = run(
+            ["record", "corridor", "--duration", "1", "-o", str(out_path), *flag], capsys
+        )
+        assert code == 0, err
+        with open_log(out_path) as log:
+            list(log.events())
+            topics[bool(flag)] = set(log.message_counts)
+    assert {t for t in topics[False] if t.startswith("/foxglove/")} == {
+        "/foxglove/scene",
+        "/foxglove/tf",
+        "/foxglove/pose",
+        "/foxglove/log",
+    }
+    assert topics[True] == {t for t in topics[False] if not t.startswith("/foxglove/")}

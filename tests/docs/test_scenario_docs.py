@@ -561,7 +561,9 @@ def test_the_five_second_run_prints_what_the_page_shows(
         topics = {topic for topic, _t, _o in log.channel_messages()}
         last = list(log.events())[-1]
         assert log.complete and log.metadata["scenario"] == "my-first-maze"
-    assert topics == {"/sim/world", "/sim/pose", "/sim/sonar", "/sim/motion"}
+    assert topics == {"/sim/world", "/sim/pose", "/sim/sonar", "/sim/motion"} | {
+        f"/foxglove/{name}" for name in ("scene", "tf", "pose", "log")
+    }
     assert last.t == 5 * US
 
 
@@ -571,7 +573,7 @@ def test_the_complete_example_escapes_as_the_page_says(
     s = load_text(example(SCENARIOS), EXAMPLE)
     obs = ListObserver()
     with open_log(first_log) as log:
-        for topic, t_us, obj in log.channel_messages():
+        for topic, t_us, obj in log.channel_messages(SCHEMAS):
             obs.sample(topic, t_us, msgspec.convert(obj, SCHEMAS[topic]))
         assert log.complete
     reason = getattr(first_events[-1], "reason", None)

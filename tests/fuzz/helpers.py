@@ -167,7 +167,7 @@ def rewrite_log(src: Any, dst: Any, alter: Callable[[Any], Any]) -> None:
     from yamabico.trace.reader import open_log
     from yamabico.trace.writer import McapWriter
 
-    reserved = ("format_version", "scenario", "seed", "yamabico_version")
+    reserved = ("format_version", "scenario", "seed", "yamabico_version", "start_time_ns")
     with open_log(src) as log:
         meta = log.metadata
         with McapWriter(
@@ -176,6 +176,7 @@ def rewrite_log(src: Any, dst: Any, alter: Callable[[Any], Any]) -> None:
             scenario_text=log.scenario_text,
             seed=int(meta["seed"]),
             extra_metadata={k: v for k, v in meta.items() if k not in reserved},
+            start_time_ns=int(meta["start_time_ns"]) if "start_time_ns" in meta else None,
         ) as writer:
             for event in log.events():
                 changed = alter(event)

@@ -9,12 +9,21 @@ from __future__ import annotations
 from pathlib import Path
 
 from yamabico.fuzz.scenario import build_machine, parse_scenario
-from yamabico.sim.recording import CountingSink, Summary
+from yamabico.sim.recording import Summary, counting_sink
+from yamabico.sim.starttime import DEFAULT_START_TIME_NS
 from yamabico.trace.writer import McapWriter, interrupt_guard
 
 
-def record_fuzz(text: str, seed: int, path: Path, *, duration_us: int | None = None) -> Summary:
-    """Run the fuzz scenario ``text`` with ``seed`` and record it to ``path``."""
+def record_fuzz(
+    text: str,
+    seed: int,
+    path: Path,
+    *,
+    duration_us: int | None = None,
+    foxglove: bool = True,
+) -> Summary:
+    """Run the fuzz scenario ``text`` with ``seed`` and record it to ``path`` (MCAP times
+    from the default start time; ``/foxglove/log`` unless ``foxglove=False``)."""
     scenario = parse_scenario(text)
     until = scenario.until_us if duration_us is None else duration_us
     with McapWriter(
@@ -23,8 +32,9 @@ def record_fuzz(text: str, seed: int, path: Path, *, duration_us: int | None = N
         scenario_text=text,
         seed=seed,
         extra_metadata={"duration_us": str(until)},
+        start_time_ns=DEFAULT_START_TIME_NS,
     ) as writer:
-        counting = CountingSink(writer)
+        counting = counting_sink(writer, foxglove=foxglove, start_time_ns=DEFAULT_START_TIME_NS)
         machine = build_machine(scenario, seed=seed, sink=counting)
         with interrupt_guard(lambda: machine.stop("interrupted")):
             reason = machine.run(until, max_events=scenario.max_events)

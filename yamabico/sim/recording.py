@@ -3,9 +3,12 @@
 The log holds ``/rcs/events`` (every kernel event) and, for a robot scenario,
 ``/sim/world``, ``/sim/pose``, ``/sim/sonar``, ``/sim/motion`` (and
 ``/sim/obstacles`` when there are moving obstacles), all on the same virtual
-clock. Ctrl-C or SIGTERM stops the machine at an event boundary, so the file
-ends with ``run_end`` reason ``"interrupted"``. The same scenario and seed give
-the same bytes.
+clock; unless ``foxglove=False``, also Foxglove's well-known channels
+(``/foxglove/log`` for every run, ``/foxglove/scene``, ``/foxglove/tf`` and
+``/foxglove/pose`` for a robot scenario: ``yamabico.sim.foxglove``). MCAP times start
+at the scenario's ``start_time``. Ctrl-C or SIGTERM stops the machine at an event
+boundary, so the file ends with ``run_end`` reason ``"interrupted"``. The same
+scenario, seed and options give the same bytes.
 """
 
 from __future__ import annotations
@@ -17,9 +20,12 @@ from pathlib import Path
 import msgspec
 
 from yamabico.sim.build import build
-from yamabico.sim.channels import MOTION, OBSTACLES, POSE, SONAR, WORLD, schema
+from yamabico.sim.channels import MOTION, OBSTACLES, POSE, SONAR, WORLD, Observer, schema
+from yamabico.sim.foxglove import FoxgloveScene
 from yamabico.sim.scenario import Scenario
 from yamabico.trace.events import Event, MsgSend
+from yamabico.trace.foxglove import FoxgloveLog
+from yamabico.trace.sink import Sink
 from yamabico.trace.writer import McapWriter, interrupt_guard
 
 
@@ -38,24 +44,36 @@ class Summary:
 class CountingSink:
     """A sink in front of the writer that counts the messages sent."""
 
-    def __init__(self, writer: McapWriter) -> None:
+    def __init__(self, writer: McapWriter, sink: Sink | None = None) -> None:
+        """``sink``: where the events go on to (default: ``writer`` itself)."""
         self.writer = writer
+        self._emit = (writer if sink is None else sink).emit
         self.messages = 0
 
     def emit(self, event: Event) -> None:
         if type(event) is MsgSend:
             self.messages += 1
-        self.writer.emit(event)
+        self._emit(event)
+
+
+def counting_sink(writer: McapWriter, *, foxglove: bool, start_time_ns: int) -> CountingSink:
+    """The recorder's sink: counts messages; writes ``/foxglove/log`` too if asked."""
+    if not foxglove:
+        return CountingSink(writer)
+    return CountingSink(writer, FoxgloveLog(writer, start_time_ns))
 
 
 class _ChannelWriter:
     """The simulator's observer: each sample becomes a message on its channel."""
 
-    def __init__(self, writer: McapWriter) -> None:
+    def __init__(self, writer: McapWriter, also: Observer | None = None) -> None:
         self.writer = writer
+        self.also = also
 
     def sample(self, topic: str, t_us: int, obj: msgspec.Struct) -> None:
         self.writer.write_channel(topic, t_us, obj)
+        if self.also is not None:
+            self.also.sample(topic, t_us, obj)
 
 
 def record(
@@ -65,8 +83,10 @@ def record(
     *,
     duration_us: int | None = None,
     on_progress: Callable[[int], None] | None = None,
+    foxglove: bool = True,
 ) -> Summary:
-    """Run ``scenario`` with ``seed`` to ``duration_us`` (default: its own), writing ``path``."""
+    """Run ``scenario`` with ``seed`` to ``duration_us`` (default: its own), writing ``path``;
+    ``foxglove=False`` leaves out the Foxglove channels."""
     until = scenario.duration_us if duration_us is None else duration_us
     out = Path(path)
     extra = {"duration_us": str(until), "description": scenario.description}
@@ -76,6 +96,7 @@ def record(
         scenario_text=scenario.text,
         seed=seed,
         extra_metadata=extra,
+        start_time_ns=scenario.start_time_ns,
     ) as writer:
         observer = None
         if scenario.world is not None:
@@ -84,8 +105,9 @@ def record(
             )
             for topic in topics:
                 writer.add_channel(topic, schema(topic))
-            observer = _ChannelWriter(writer)
-        counting = CountingSink(writer)
+            scene = FoxgloveScene(writer, scenario.start_time_ns) if foxglove else None
+            observer = _ChannelWriter(writer, scene)
+        counting = counting_sink(writer, foxglove=foxglove, start_time_ns=scenario.start_time_ns)
         run = build(scenario, seed, sink=counting, observer=observer, on_tick=on_progress)
         with interrupt_guard(lambda: run.machine.stop("interrupted")):
             reason = run.machine.run(until)

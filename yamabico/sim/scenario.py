@@ -13,7 +13,7 @@ The pinned part (users write their own mazes with it)::
 
 Optional tables, whose defaults are the standard Yamabico 9 set-up (``ROBOT_PUS``,
 ``ROBOT_LINKS``, ``ROBOT_PROCESSES``, ``ROBOT_JOBS`` and ``SonarConfig`` below):
-``description``; ``[run] pose_hz``; ``[[world.obstacles]]`` (``radius``, ``path``,
+``description``; ``[run] pose_hz, start_time``; ``[[world.obstacles]]`` (``radius``, ``path``,
 ``speed``, ``start_s``, ``mode``); ``[robot] radius_m, speed_mps``; ``[sonar]
 cycle_ms, half_width_deg, max_range_m, noise_m``; ``[pus.NAME] pool_bytes,
 clock_mhz``; ``[links.A-B] per_msg_us, per_byte_us``; ``[processes.NAME] priority,
@@ -35,6 +35,7 @@ from typing import Any
 from yamabico.errors import ScenarioError
 from yamabico.sim.geometry import Circle
 from yamabico.sim.locomotion import ROBOT_RADIUS_M, WALK_SPEED_MPS, Pose
+from yamabico.sim.starttime import DEFAULT_START_TIME_NS, start_time_ns
 from yamabico.sim.tomlcheck import Checker, Key, kind
 from yamabico.sim.world import MovingObstacle, World, walls_from_lists
 
@@ -95,6 +96,7 @@ class Scenario:
     description: str = ""
     duration_us: int = 900 * US
     pose_hz: float = 10.0
+    start_time_ns: int = DEFAULT_START_TIME_NS  # where t = 0 falls on MCAP's clock
     world: World | None = None
     start: Pose | None = None
     robot_radius: float = ROBOT_RADIUS_M
@@ -146,7 +148,7 @@ _TOP = (
     "kernel",
 )
 _TABLES: dict[str, tuple[str, ...]] = {
-    "run": ("duration_s", "pose_hz"),
+    "run": ("duration_s", "pose_hz", "start_time"),
     "world": ("walls", "exit", "obstacles"),
     "robot": ("start", "radius_m", "speed_mps"),
     "sonar": ("cycle_ms", "half_width_deg", "max_range_m", "noise_m"),
@@ -181,6 +183,8 @@ def load_text(text: str, source: str, default_name: str = "scenario") -> Scenari
         )
     if "pose_hz" in run:
         kw["pose_hz"] = c.number(run["pose_hz"], ("run", "pose_hz"), positive=True)
+    if "start_time" in run:
+        kw["start_time_ns"] = start_time_ns(c, run["start_time"], ("run", "start_time"))
     kernel = c.table(raw.get("kernel", {}), ("kernel",), _TABLES["kernel"])
     demo = kernel.get("demo")
     if demo is not None:

@@ -58,7 +58,7 @@ from yamabico.trace.mcapfile import (
     MissingCodec,
     chunk_records,
 )
-from yamabico.trace.writer import EVENTS_TOPIC
+from yamabico.trace.writer import EVENTS_TOPIC, START_TIME_KEY
 
 #: The largest kernel event: the biggest real one is well under 2 KiB.
 MAX_EVENT_BYTES: Final = 2**20
@@ -69,6 +69,18 @@ _decode_any = msgspec.json.Decoder().decode
 
 class MalformedEventError(NotALogError):
     """An event message in the log is not a valid format-1 event."""
+
+
+def _start_time(value: str | None, path: str) -> int:
+    """The ``start_time_ns`` metadata value as an integer (0 when there is none)."""
+    if value is None:
+        return 0
+    try:
+        return int(value)
+    except ValueError:
+        raise NotALogError(
+            f"{path}: its {START_TIME_KEY} metadata ({value!r}) is not an integer"
+        ) from None
 
 
 def open_log(path: str | os.PathLike[str]) -> LogReader:
@@ -87,6 +99,9 @@ class LogReader:
         self.metadata: dict[str, str] = head.metadata
         #: The scenario TOML the run was made from, when the log carries it.
         self.scenario_text: str | None = head.scenario_text
+        #: Where virtual time 0 falls on the MCAP clock [ns since the epoch] (0 if unsaid):
+        #: the ``t_us`` of a channel message is its log time less this.
+        self.start_time_ns = _start_time(self.metadata.get(START_TIME_KEY), self.path)
         self._data_start = head.data_start
         self._finished = head.finished  # the file ends with a footer and the magic
         self._events_channel_known = head.events_channel_known  # the summary lists /rcs/events
@@ -116,6 +131,7 @@ class LogReader:
         wanted = None if topics is None else frozenset(topics)
         channels: dict[int, str] = {}
         selected: set[int] = set()
+        origin = self.start_time_ns
         for offset, block in self._blocks():
             pos, end = 0, len(block)
             while pos < end:
@@ -144,7 +160,7 @@ class LogReader:
                             f"{self.path}: message {sequence} on {channels[channel]} "
                             f"(chunk at byte {offset}) is not valid JSON: {exc}"
                         ) from None
-                    yield channels[channel], log_time // 1000, obj
+                    yield channels[channel], (log_time - origin) // 1000, obj
 
     def records(
         self, topics: Iterable[str] | None = None
@@ -170,6 +186,7 @@ class LogReader:
         """The records of :meth:`records`, one list per chunk (or top-level record)."""
         decode = _decode_event
         decode_any = _decode_any
+        origin = self.start_time_ns
         channels: dict[int, str] = {}
         event_ids: set[int] = set()
         selected: set[int] = set()
@@ -228,7 +245,7 @@ class LogReader:
                                     f"{self.path}: message {sequence} on {channels[channel]} "
                                     f"(chunk at byte {offset}) is not valid JSON: {exc}"
                                 ) from None
-                            add((channels[channel], log_time // 1000, obj))
+                            add((channels[channel], (log_time - origin) // 1000, obj))
                             messages += 1
                     elif opcode == CHANNEL:
                         note_channel(self.path, block, body, pos, offset, channels, event_ids)

@@ -74,7 +74,15 @@ _MESSAGE_OVERHEAD: Final = 31
 _NS_PER_US: Final = 1000
 _U32: Final = 0xFFFFFFFF
 _U64_MAX: Final = 2**64 - 1
-_RESERVED_KEYS: Final = ("format_version", "scenario", "seed", "yamabico_version")
+#: The metadata key of the run's start time (ns since the Unix epoch), when it has one.
+START_TIME_KEY: Final = "start_time_ns"
+_RESERVED_KEYS: Final = (
+    "format_version",
+    "scenario",
+    "seed",
+    "yamabico_version",
+    START_TIME_KEY,
+)
 
 
 def _canonical_json(obj: Any) -> bytes:
@@ -94,7 +102,11 @@ class McapWriter:
         seed: int,
         extra_metadata: Mapping[str, str] | None = None,
         chunk_size: int = DEFAULT_CHUNK_SIZE,
+        start_time_ns: int | None = None,
     ) -> None:
+        """``start_time_ns`` (ns since the Unix epoch) is where virtual time 0 falls on
+        MCAP's clock: every ``log_time`` is ``start_time_ns + t * 1000``; it is written
+        to the metadata so that readers can take it off again. None: 0, not written."""
         extra = dict(extra_metadata or {})
         clash = sorted(set(extra) & set(_RESERVED_KEYS))
         if clash:
@@ -115,12 +127,17 @@ class McapWriter:
             "seed": str(seed),
             "yamabico_version": __version__,
         }
+        self._origin_ns = 0 if start_time_ns is None else start_time_ns
+        if start_time_ns is not None:
+            if not 0 <= start_time_ns <= _U64_MAX:
+                raise ValueError(f"start_time_ns {start_time_ns} is not an MCAP time")
+            run[START_TIME_KEY] = str(start_time_ns)
         run.update(sorted(extra.items()))
         self._writer.add_metadata(METADATA_NAME, run)
         if scenario_text is not None:
             self._writer.add_attachment(
-                create_time=0,
-                log_time=0,
+                create_time=self._origin_ns,
+                log_time=self._origin_ns,
                 name=SCENARIO_ATTACHMENT,
                 media_type=SCENARIO_MEDIA_TYPE,
                 data=scenario_text.encode("utf-8"),
@@ -143,7 +160,7 @@ class McapWriter:
         """Write one kernel event as one message on ``/rcs/events``."""
         self._emitting = True
         data = self._encode(event)
-        t_ns = event.t * _NS_PER_US
+        t_ns = event.t * _NS_PER_US + self._origin_ns
         if not 0 <= t_ns <= _U64_MAX:
             # MCAP times are u64; the JSON keeps the true value for the verifier.
             t_ns = 0 if t_ns < 0 else _U64_MAX
@@ -172,7 +189,7 @@ class McapWriter:
         if channel_id is None or channel_id == self._channel_id:
             raise ValueError(f"channel {topic} is not registered: call add_channel first")
         data = payload if isinstance(payload, bytes) else self._encode(payload)
-        t_ns = min(max(t_us * _NS_PER_US, 0), _U64_MAX)
+        t_ns = min(max(t_us * _NS_PER_US + self._origin_ns, 0), _U64_MAX)
         seq = self._channel_seq[channel_id]
         self._channel_seq[channel_id] = seq + 1
         self._add(channel_id, t_ns, data, t_ns, seq & _U32)
