@@ -11,7 +11,9 @@ from hypothesis import strategies as st
 
 from tests.replay.helpers import kernel_events, read_rrd, replay_to
 from yamabico.kernel import Alarm, Compute, Machine, Wait
-from yamabico.replay.rcs import LEVELS, SAMPLES_PER_WINDOW
+from yamabico.replay.rcs import LEVELS, SAMPLES_PER_WINDOW, STATE_COLORS
+from yamabico.replay.violations import MARKER_COLOR
+from yamabico.replay.world import EXIT_COLOR
 from yamabico.trace import ListSink
 from yamabico.trace.events import RUNNING, BufAlloc, BufFree, Event, Fault, State
 
@@ -104,6 +106,17 @@ def test_state_lanes_are_styled_running_active_wait_fault(
 ) -> None:
     static = read_rrd(replayed[1]).static["/rcs/brain/WALW/state"]
     assert static["StateConfiguration:values"] == ["running", "active", "wait", "fault"]
+    assert static["StateConfiguration:labels"] == static["StateConfiguration:values"]
+    assert static["StateConfiguration:colors"] == list(STATE_COLORS.values())
+
+
+def test_state_colours_agree_with_the_rest_of_the_blueprint() -> None:
+    # running is the exit's green (where the walk succeeds), fault the violations' red.
+    def rgba(c: tuple[int, int, int, int]) -> int:
+        return int.from_bytes(bytes(c), "big")
+
+    assert STATE_COLORS["running"] == rgba(EXIT_COLOR)
+    assert STATE_COLORS["fault"] == rgba(MARKER_COLOR)
 
 
 def test_buffers_track_the_bytes_in_use_of_each_pool(replayed: tuple[list[Event], Path]) -> None:

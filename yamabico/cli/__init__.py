@@ -29,6 +29,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "verify": ("yamabico.cli.verify", "verify_cmd"),
     "graph": ("yamabico.cli.verify", "graph_cmd"),
     "replay": ("yamabico.cli.replay", "replay_cmd"),
+    "export": ("yamabico.cli.export", "export_cmd"),
     "fuzz": ("yamabico.cli.fuzz", "fuzz"),
     "reproduce": ("yamabico.cli.reproduce", "reproduce_cmd"),
 }
