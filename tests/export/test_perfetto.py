@@ -8,6 +8,7 @@ import itertools
 import tracemalloc
 from collections import Counter, defaultdict
 from collections.abc import Iterator
+from pathlib import Path
 from typing import Any
 
 import msgspec
@@ -269,3 +270,12 @@ def test_memory_stays_flat_as_the_log_grows() -> None:
     large, large_out = _peak(4000)
     assert large_out > 3 * small_out
     assert large < 1.5 * small + 64 * 1024
+
+
+def test_the_same_log_gives_the_same_bytes(tmp_path: Path) -> None:
+    log = tmp_path / "relay.mcap"
+    record(builtins.load("relay"), 0, log, duration_us=US)
+    a, b = io.BytesIO(), io.BytesIO()
+    export_perfetto(log, a)
+    export_perfetto(log, b)
+    assert a.getvalue() == b.getvalue() and len(a.getvalue()) > 1000

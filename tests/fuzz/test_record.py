@@ -37,3 +37,22 @@ def test_record_runs_a_fuzz_scenario_file_and_reproduce_agrees(
         assert sum(1 for _ in log.events()) > 10
         assert log.complete
     assert reproduce(out).identical
+
+
+def test_a_recorded_fuzz_machine_has_valid_foxglove_log_lines(tmp_path: Path) -> None:
+    import jsonschema
+
+    from yamabico.fuzz.record import record_fuzz
+    from yamabico.trace import foxglove as fx
+
+    golden = Path(__file__).parents[1] / "e2e" / "golden" / "machine-00.toml"
+    path = tmp_path / "m.mcap"
+    record_fuzz(golden.read_text(), 0, path)
+    schema = fx.schema(fx.LOG)
+    check = jsonschema.validators.validator_for(schema)(schema)
+    with open_log(path) as log:
+        lines = [obj for _topic, _t, obj in log.channel_messages([fx.LOG_TOPIC])]
+        assert log.start_time_ns > 0
+    assert lines
+    for line in lines:
+        check.validate(line)

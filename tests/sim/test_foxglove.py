@@ -188,3 +188,14 @@ def test_same_scenario_seed_and_options_same_bytes(tmp_path: Path) -> None:
         record(sc, 0, path, duration_us=US, foxglove=i < 2)
     data = [p.read_bytes() for p in paths]
     assert data[0] == data[1] and data[2] == data[3] and data[0] != data[2]
+
+
+def test_a_kernel_only_scenario_gets_only_the_log_lines(tmp_path: Path) -> None:
+    path = tmp_path / "relay.mcap"
+    record(builtins.load("relay"), 0, path, duration_us=US // 2)
+    topics = Counter(topic for topic, *_ in _messages(path))
+    assert {t for t in topics if t.startswith("/foxglove/")} == {"/foxglove/log"}
+    check = jsonschema.validators.validator_for(fx.schema(fx.LOG))(fx.schema(fx.LOG))
+    for topic, *_, obj in _messages(path):
+        if topic == "/foxglove/log":
+            check.validate(obj)
