@@ -103,7 +103,15 @@ def test_log_lines_name_processes_and_raise_errors_and_faults(tmp_path: Path) ->
             buf=1,
         ),
         MsgReceive(seq=6, t=1258, pu="sonar", msg=1, pid=1),
-        Svc(seq=7, t=1300, pu="sonar", pid=1, svc="send", args={"len": 300}, status="EINVAL"),
+        Svc(
+            seq=7,
+            t=1300,
+            pu="sonar",
+            pid=1,
+            svc="send",
+            args={"dst": ["brain", 1], "len": 300},
+            status="EINVAL",
+        ),
         Fault(seq=8, t=1400, pu="sonar", pid=1, error="ZeroDivisionError: division by zero"),
         RunEnd(seq=9, t=5000, pu="brain", reason="duration", t_end=5000),
     ]
@@ -118,7 +126,7 @@ def test_log_lines_name_processes_and_raise_errors_and_faults(tmp_path: Path) ->
         (90, 3, fx.INFO, "sonar/PONG", "wait"),
         (158, 5, fx.INFO, "brain/PING", "send → sonar/PONG <0> 6 bytes (msg 1)"),
         (1258, 6, fx.INFO, "sonar/PONG", "receive ← brain/PING <0> (msg 1)"),
-        (1300, 7, fx.WARNING, "sonar/PONG", "send len=300 failed: EINVAL"),
+        (1300, 7, fx.WARNING, "sonar/PONG", "send dst=brain/1 len=300 failed: EINVAL"),
         (1400, 8, fx.ERROR, "sonar/PONG", "fault: ZeroDivisionError: division by zero"),
         (5000, 9, fx.INFO, "brain/RCS", "run_end: duration at t = 5000 us"),
     ]

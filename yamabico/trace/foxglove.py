@@ -84,6 +84,13 @@ def _key(key: int | None) -> str:
     return "<>" if key is None else f"<{key}>"
 
 
+def _arg(value: Any) -> str:
+    """An SVC argument as the log writes it: an address ``[pu, pid]`` as ``pu/pid``."""
+    if isinstance(value, list) and len(value) == 2 and isinstance(value[0], str):
+        return f"{value[0]}/{value[1]}"
+    return str(value)
+
+
 class FoxgloveLog:
     """A sink in front of the writer: each SVC, message, fault and the run's end also as a
     ``foxglove.Log`` line on ``/foxglove/log``.
@@ -154,7 +161,7 @@ class FoxgloveLog:
     def _svc(self, ev: Svc) -> None:
         if ev.svc == "send" and ev.status == OK:
             return  # its msg_send says it, with the message
-        args = " ".join(f"{k}={v}" for k, v in ev.args.items())
+        args = " ".join(f"{k}={_arg(v)}" for k, v in ev.args.items())
         text = f"{ev.svc} {args}".rstrip()
         if ev.status != OK:
             self.write(ev, self.label(ev.pu, ev.pid), WARNING, f"{text} failed: {ev.status}")
