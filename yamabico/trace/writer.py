@@ -6,7 +6,7 @@ Layout of a log (``docs/trace-format.md`` is the reference)::
     metadata "yamabico.run"      format_version, scenario, seed, yamabico_version, extras
     attachment "scenario.toml"   the scenario text (when there is one)
     chunk, message indexes ...   zstd chunks of ~128 KiB: schema + channel records, then
-                                 one JSON message per event (log_time = t * 1000 ns)
+                                 one JSON message per event (log_time = start + t * 1000 ns)
     data end, summary, footer, magic
 
 Metadata and attachment come *before* the first chunk so that even a log cut
