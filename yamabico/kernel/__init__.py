@@ -15,6 +15,7 @@ sink (``yamabico.trace``).
 
 from __future__ import annotations
 
+from yamabico.kernel.choice import Choice, Chooser, DefaultChooser
 from yamabico.kernel.costs import CostModel
 from yamabico.kernel.device import DeviceCall, DeviceHandler
 from yamabico.kernel.machine import Machine
@@ -24,9 +25,12 @@ from yamabico.kernel.svc import SVC, Alarm, Compute, Dest, Io, IoResult, Message
 __all__ = [
     "SVC",
     "Alarm",
+    "Choice",
+    "Chooser",
     "Compute",
     "Context",
     "CostModel",
+    "DefaultChooser",
     "Dest",
     "DeviceCall",
     "DeviceHandler",

@@ -38,6 +38,9 @@ class Direction:
     queue: deque[InFlight] = field(default_factory=deque)
     on_wire: InFlight | None = None  # crossing, or arrived and waiting for a buffer
     arrived: bool = False  # on_wire has crossed and waits for a destination buffer
+    per_msg_max_us: int = 0  # > per_msg_us: a declared range, chosen per message
+    stall_us: int = 0  # > 0: a declared stall fault (kernel/choice.py)
+    stall_p: float = 0.0  # the stall's probability in random runs
 
     def latency_us(self, size: int) -> int:
         """Time one message of ``size`` bytes takes on the wire [us]."""

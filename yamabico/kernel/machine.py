@@ -26,6 +26,7 @@ from typing import Any
 
 from yamabico.errors import MachineError
 from yamabico.kernel import calls, transport
+from yamabico.kernel.choice import Chooser, choice_loop
 from yamabico.kernel.costs import CostModel
 from yamabico.kernel.device import DeviceHandler
 from yamabico.kernel.link import Direction, link_name
@@ -72,6 +73,7 @@ class Machine:
         self._booted = False
         self._ended: str | None = None
         self._stop_reason: str | None = None
+        self.chooser: Chooser | None = None  # asked at each choice point (kernel/choice.py)
 
     # -- configuration (before boot) ---------------------------------------------------
 
@@ -188,6 +190,10 @@ class Machine:
             raise MachineError("this machine has already run; build a new one")
         if not self._booted:
             self._boot()
+        if self.chooser is not None:
+            reason = choice_loop(self, until_us, max_events, self.chooser)
+            self._finish(reason)
+            return reason
         heap = self._heap
         reason = "duration"
         while True:

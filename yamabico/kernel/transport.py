@@ -12,6 +12,7 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
+from yamabico.kernel.choice import wire_us
 from yamabico.kernel.link import Direction, InFlight
 from yamabico.kernel.pu import ProcessingUnit
 from yamabico.kernel.svc import Message
@@ -120,7 +121,7 @@ def start_tx(m: Machine, direction: Direction) -> None:
             to_pu=direction.dst_pu,
         )
     )
-    m.at(m.now_us + direction.latency_us(len(item.data)), arrive, m, direction)
+    m.at(m.now_us + wire_us(m, direction, len(item.data)), arrive, m, direction)
 
 
 def arrive(m: Machine, direction: Direction) -> None:

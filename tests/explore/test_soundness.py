@@ -1,0 +1,120 @@
+"""Soundness of the reduction: sleep sets lose no final state and no failure.
+
+On small generated machines (the fuzzer's), ``dfs`` with sleep sets finds the same
+set of distinct final states, and of failing ones, as brute-force enumeration of
+every schedule without them.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Generator
+from typing import Any
+
+from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import strategies as st
+
+from yamabico.explore.run import Target
+from yamabico.explore.search import Limits, dfs
+from yamabico.fuzz.scenario import FuzzScenario, build_machine
+from yamabico.fuzz.strategies import GenConfig, machines
+from yamabico.kernel import SVC, Context, Machine, Send, Wait
+from yamabico.trace.sink import ListSink
+
+Gen = Generator[SVC, Any, None]
+
+SMALL = GenConfig(max_pus=3, max_processes=4, max_ops=6, max_jobs=2)
+UNTIL_US = 20_000  # a time bound: equivalent schedules agree on the state at a time
+
+
+def _target(scenario: FuzzScenario) -> Target:
+    def build(sink: ListSink) -> tuple[Machine, int, int | None]:
+        return build_machine(scenario, seed=0, sink=sink), UNTIL_US, None
+
+    return Target("generated", build)
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(machines(SMALL))
+def test_sleep_sets_keep_every_final_state_and_failure(scenario: FuzzScenario) -> None:
+    limits = Limits(max_deviations=99, max_runs=400, keep_going=True)
+    brute = dfs(_target(scenario), limits, reduce=False)
+    assume(brute.complete)
+    reduced = dfs(_target(scenario), limits, reduce=True)
+    assert reduced.complete
+    assert reduced.final_states == brute.final_states
+    assert reduced.failing_states == brute.failing_states
+    assert reduced.runs - reduced.pruned <= brute.runs
+
+
+def _tied_target(plan: list[list[tuple[int, int]]], latency_max_us: int) -> Target:
+    """One process per PU; process ``i`` sends ``(dst, key)`` messages, each after a
+    wait for one message when ``key`` is odd. Equal costs and latencies make ties."""
+    names = [f"p{i}" for i in range(len(plan))]
+
+    def program(ctx: Context) -> Gen:
+        for dst, key in plan[ctx.params["i"]]:
+            if key % 2:
+                yield Wait()
+            yield Send((names[dst], 1), bytes([key]))
+        while True:
+            yield Wait()
+
+    def build(sink: ListSink) -> tuple[Machine, int, int | None]:
+        m = Machine(sink=sink)
+        for name in names:
+            m.add_pu(name, pool_bytes=96)
+        for i, a in enumerate(names):
+            for b in names[i + 1 :]:
+                m.add_link(a, b, per_msg_us=300, per_byte_us=0)
+        for _, ab, ba in m.links:
+            ab.per_msg_max_us = ba.per_msg_max_us = latency_max_us
+        for i, name in enumerate(names):
+            servers = [(other, 1) for other in names if other != name]
+            m.add_process(name, 1, f"P{i}", program, priority=1, servers=servers, params={"i": i})
+        return m, UNTIL_US, None
+
+    return Target("tied", build)
+
+
+@st.composite
+def _plans(draw: st.DrawFn) -> list[list[tuple[int, int]]]:
+    n = 3
+    plan = []
+    for i in range(n):
+        others = st.sampled_from([j for j in range(n) if j != i])
+        plan.append(draw(st.lists(st.tuples(others, st.integers(0, 3)), max_size=3)))
+    return plan
+
+
+@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(_plans(), st.sampled_from([300, 301]))
+def test_sleep_sets_on_machines_full_of_ties(plan: list[list[tuple[int, int]]], hi: int) -> None:
+    limits = Limits(max_deviations=99, max_runs=300, keep_going=True)
+    brute = dfs(_tied_target(plan, hi), limits, reduce=False)
+    assume(brute.complete)
+    reduced = dfs(_tied_target(plan, hi), limits, reduce=True)
+    assert reduced.complete
+    assert reduced.final_states == brute.final_states
+    assert reduced.failing_states == brute.failing_states
+
+
+def test_the_reduction_prunes_on_a_machine_with_independent_ties() -> None:
+    from tests.explore.races import two_senders
+
+    limits = Limits(max_deviations=99, keep_going=True)
+    brute = dfs(two_senders(700), limits, reduce=False)
+    reduced = dfs(two_senders(700), limits, reduce=True)
+    assert brute.complete and reduced.complete
+    assert reduced.final_states == brute.final_states
+    assert len(reduced.schedules) < len(brute.schedules)
+
+
+def test_three_senders_reach_every_order_with_the_reduction() -> None:
+    plan = [[(2, 0)], [(2, 2)], [(0, 0), (1, 2)]]  # p2 also sends: ties on every PU
+    limits = Limits(max_deviations=99, keep_going=True)
+    brute = dfs(_tied_target(plan, 301), limits, reduce=False)
+    reduced = dfs(_tied_target(plan, 301), limits, reduce=True)
+    assert brute.complete and reduced.complete
+    assert len(brute.final_states) > 1
+    assert reduced.final_states == brute.final_states
+    assert reduced.runs < brute.runs

@@ -1,0 +1,191 @@
+"""One run of a target under a recording chooser: its choices, footprints and audit.
+
+Discussion: exploration is stateless (as in stateless model checking): every
+schedule is a fresh run from the start, steered by a *prefix* of choices; past the
+prefix a *fallback* decides (the default for ``dfs``, a seeded draw for ``random``
+and ``pct``). The recorder notes each choice point taken and where in the event
+list it happened, so that the explorer can compute what each stretch of the run
+touched (its *footprint*: the PUs its events name, and ``world`` for devices).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+from yamabico.kernel import Choice, Machine
+from yamabico.kernel.choice import WORLD
+from yamabico.trace.events import Event, Fault, MsgReceive, MsgSend, RunEnd, Svc
+from yamabico.trace.sink import ListSink
+from yamabico.verify import verify
+
+#: The error text of a fault that the scenario itself injected (not a finding).
+INJECTED = "injected fault"
+
+
+@dataclass(frozen=True, slots=True)
+class Target:
+    """What is explored: a name and a function that builds a machine for a sink."""
+
+    name: str
+    build: Callable[[ListSink], tuple[Machine, int, int | None]]  # machine, until_us, max_events
+
+
+@dataclass(slots=True)
+class Point:
+    """A choice point as it was met in one run."""
+
+    label: str
+    kind: str
+    options: tuple[str, ...]
+    pick: int
+    mark: int  # events emitted before it
+
+
+class Recorder:
+    """A chooser that follows ``prefix``, then ``fallback``, and records every point."""
+
+    def __init__(
+        self, prefix: Sequence[int], fallback: Callable[[Choice, int], int], sink: ListSink
+    ) -> None:
+        self.prefix = prefix
+        self.fallback = fallback
+        self.sink = sink
+        self.points: list[Point] = []
+        self.stop: Callable[[int, Choice], bool] | None = None  # asked before each pick
+        self.machine: Machine | None = None
+
+    def choose(self, choice: Choice) -> int:
+        """Follow the prefix, then the fallback; remember the point."""
+        i = len(self.points)
+        n = len(choice.options)
+        pick = self.prefix[i] if i < len(self.prefix) else self.fallback(choice, i)
+        pick = pick if 0 <= pick < n else 0
+        self.points.append(
+            Point(choice.label, choice.kind, choice.options, pick, len(self.sink.events))
+        )
+        if self.stop is not None and self.machine is not None and self.stop(i, choice):
+            self.machine.stop("pruned")
+        return pick
+
+
+@dataclass(slots=True)
+class Outcome:
+    """The result of one run."""
+
+    points: list[Point]
+    events: list[Event]
+    reason: str
+    final_state: str
+    failed: tuple[str, ...]
+    detail: str = ""
+    pruned: bool = False
+
+    @property
+    def picks(self) -> tuple[int, ...]:
+        """The option taken at each choice point."""
+        return tuple(p.pick for p in self.points)
+
+    @property
+    def deviations(self) -> tuple[tuple[int, int], ...]:
+        """``(position, option)`` of every choice that is not the default."""
+        return tuple((i, p.pick) for i, p in enumerate(self.points) if p.pick)
+
+    def footprint(self, i: int) -> frozenset[str]:
+        """What the stretch of the run from choice point ``i`` to the next touched."""
+        start = self.points[i].mark
+        end = self.points[i + 1].mark if i + 1 < len(self.points) else len(self.events)
+        point = self.points[i]
+        keys = {point.options[point.pick]} if point.kind == "order" else set()
+        return frozenset(keys | footprint_of(self.events[start:end]))
+
+
+def footprint_of(events: Sequence[Event]) -> set[str]:
+    """The PUs the events name; ``world`` when a device was used."""
+    out: set[str] = set()
+    for e in events:
+        out.add(e.pu)
+        if type(e) is Svc and e.svc == "io":
+            out.add(WORLD)
+    return out
+
+
+def run_once(
+    target: Target,
+    prefix: Sequence[int],
+    fallback: Callable[[Choice, int], int],
+    stop: Callable[[int, Choice], bool] | None = None,
+    follower: Any = None,
+) -> Outcome:
+    """Run ``target`` once under a recorder; audit it and sum up its final state."""
+    sink = ListSink()
+    recorder = Recorder(prefix, fallback, sink)
+    recorder.stop = stop
+    machine, until_us, max_events = target.build(sink)
+    machine.chooser = recorder
+    recorder.machine = machine
+    if follower is not None:  # sees the points and events as the run goes
+        follower.out_points = recorder.points
+        follower.events = sink.events
+    failed: list[str] = []
+    detail = ""
+    try:
+        reason = machine.run(until_us, max_events=max_events)
+    except Exception as exc:  # a kernel bug under some schedule: the finding itself
+        return Outcome(recorder.points, sink.events, "crash", "crash", ("kernel-error",), repr(exc))
+    if reason == "pruned":
+        return Outcome(recorder.points, sink.events, reason, "", (), pruned=True)
+    report = verify(sink.events)
+    failed.extend(report.failed)
+    faults = [e for e in sink.events if type(e) is Fault and INJECTED not in e.error]
+    if faults:
+        failed.append("fault")
+        detail = f"{faults[0].pu}/{faults[0].pid}: {faults[0].error}"
+    elif report.failed:
+        detail = ", ".join(report.failed)
+    return Outcome(
+        recorder.points,
+        sink.events,
+        reason,
+        final_state(machine, sink.events),
+        tuple(failed),
+        detail,
+    )
+
+
+def final_state(machine: Machine, events: Sequence[Event]) -> str:
+    """A digest of the end of a run that equivalent schedules share.
+
+    Message and buffer ids and ``seq`` depend on the interleaving, so they are left
+    out: each process's state, whether it faulted, its queue and the messages it
+    received and sent (sender or receiver and data, in its own order), each PU's
+    pool use and how the run ended.
+    """
+    sends: dict[int, MsgSend] = {}
+    received: dict[str, list[object]] = {}
+    sent: dict[str, list[object]] = {}
+    end = ""
+    for e in events:
+        t = type(e)
+        if t is MsgSend:
+            assert isinstance(e, MsgSend)
+            sends[e.msg] = e
+            sent.setdefault(f"{e.src_pu}/{e.src_pid}", []).append([e.dst_pu, e.dst_pid, e.data])
+        elif t is MsgReceive:
+            assert isinstance(e, MsgReceive)
+            s = sends[e.msg]
+            received.setdefault(f"{e.pu}/{e.pid}", []).append([s.src_pu, s.src_pid, s.data])
+        elif t is RunEnd:
+            assert isinstance(e, RunEnd)
+            end = e.reason
+    procs = {}
+    for name, pu in machine.pus.items():
+        for pid, proc in pu.procs.items():
+            queue = [[q[1][0], q[1][1], q[2].hex()] for q in proc.queue]
+            procs[f"{name}/{pid}"] = [proc.state, proc.faulted, queue]
+    pools = {name: pu.pool.used for name, pu in machine.pus.items()}
+    blob = json.dumps([procs, pools, received, sent, end], sort_keys=True)
+    return hashlib.sha256(blob.encode()).hexdigest()[:16]
