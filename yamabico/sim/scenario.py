@@ -17,7 +17,8 @@ Optional tables, whose defaults are the standard Yamabico 9 set-up (``ROBOT_PUS`
 ``speed``, ``start_s``, ``mode``); ``[robot] radius_m, speed_mps``; ``[sonar]
 cycle_ms, half_width_deg, max_range_m, noise_m``; ``[pus.NAME] pool_bytes,
 clock_mhz``; ``[links.A-B] per_msg_us, per_byte_us``; ``[processes.NAME] priority,
-params``; ``[[jobs]] t_s, process, data``. A
+params``; ``[[jobs]] t_s, process, data``; ``[timing.NAME]`` and ``[[timing.chains]]``
+(``yamabico timing``, docs/timing.md). A
 scenario without a world runs a kernel-only demo: ``[kernel] demo = "relay"``.
 """
 
@@ -35,6 +36,7 @@ from typing import Any
 from yamabico.errors import ScenarioError
 from yamabico.sim.geometry import Circle
 from yamabico.sim.locomotion import ROBOT_RADIUS_M, WALK_SPEED_MPS, Pose
+from yamabico.sim.timingtable import ChainConfig, TimingConfig, timing_table
 from yamabico.sim.tomlcheck import Checker, Key, kind
 from yamabico.sim.world import MovingObstacle, World, walls_from_lists
 
@@ -105,6 +107,8 @@ class Scenario:
     processes: Mapping[str, ProcessConfig] = field(default_factory=dict)
     jobs: tuple[Job, ...] = ()
     demo: str | None = None
+    timing: Mapping[str, TimingConfig] = field(default_factory=dict)
+    chains: tuple[ChainConfig, ...] = ()
 
 
 #: The standard Yamabico 9 set-up.
@@ -144,6 +148,7 @@ _TOP = (
     "processes",
     "jobs",
     "kernel",
+    "timing",
 )
 _TABLES: dict[str, tuple[str, ...]] = {
     "run": ("duration_s", "pose_hz"),
@@ -203,6 +208,8 @@ def load_text(text: str, source: str, default_name: str = "scenario") -> Scenari
     kw["links"] = _named(c, raw, "links", "link", links, _link)
     kw["processes"] = _named(c, raw, "processes", "process", procs, _process)
     kw["jobs"] = _jobs(c, raw, procs) if "jobs" in raw else jobs
+    if "timing" in raw:
+        kw["timing"], kw["chains"] = timing_table(c, raw["timing"], kw["processes"])
     return Scenario(**kw)
 
 

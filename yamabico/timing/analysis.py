@@ -1,0 +1,287 @@
+"""Models from the scenario or the log, the bounds, and the verdicts.
+
+A process's model is *declared* when the scenario's ``[timing]`` gives both its WCET
+and its arrivals (a period or a minimum inter-arrival time); anything it leaves out
+is taken from the log (the longest execution, the delta-min vector of the releases)
+and the model is then *observed, not a guarantee*: it describes this run only.
+
+Chains get the holistic analysis of Tindell and Clark: a stage after the first is
+released by its predecessor's message, so its release jitter is the predecessor's
+jitter plus its response bound plus the hop; jitter raises the interference a stage
+causes on its PU, which raises other bounds, so the analysis is repeated until no
+jitter changes (a fixed point) or a bound diverges.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Final
+
+from response_time_analysis.model import MinimumSeparationVector, Periodic, PeriodicWithJitter
+
+from yamabico.timing.chains import ChainTiming
+from yamabico.timing.declared import SWITCH_US, Declared, TimingSpec
+from yamabico.timing.jobs import ProcTiming
+from yamabico.timing.report import (
+    MET,
+    MISSED,
+    NO_MODEL,
+    OBSERVED_NOTE,
+    OK,
+    UNSCHEDULABLE,
+    VIOLATION,
+    ChainResult,
+    ProcessResult,
+)
+from yamabico.timing.rta import Arrival, Source, TaskModel, analyse_pu, with_jitter
+
+MAX_ITERATIONS: Final = 64  # of the holistic fixed point
+
+
+def build_model(p: ProcTiming, d: Declared | None) -> tuple[TaskModel | None, str]:
+    """The model of one process, or None and why not."""
+    d = d or Declared()
+    arrival: Arrival | None = None
+    if d.period_us is not None:
+        arrival = (
+            PeriodicWithJitter(d.period_us, d.jitter_us) if d.jitter_us else Periodic(d.period_us)
+        )
+    elif d.min_interarrival_us is not None:
+        # a jittered sporadic release is covered by the same arrival curve
+        arrival = PeriodicWithJitter(d.min_interarrival_us, d.jitter_us)
+    declared = arrival is not None and d.wcet_us is not None
+    if arrival is None:
+        vector = p.dmin.vector()
+        if not vector:
+            return None, f"released {p.dmin.n} time(s): too few to observe its arrivals"
+        arrival = MinimumSeparationVector(list(vector))
+    wcet = d.wcet_us if d.wcet_us is not None else p.exec_max
+    if wcet is None or wcet < 1:
+        return None, "no finished job: its execution time is unknown"
+    source: Source = "declared" if declared else "observed"
+    return TaskModel(p.name, p.pu, p.priority, wcet, arrival, source, d.deadline_us), ""
+
+
+def arrival_text(a: Arrival) -> str:
+    """A short name of an arrival model."""
+    if isinstance(a, PeriodicWithJitter):
+        return f"periodic {a.period} us, jitter {a.jitter} us"
+    if isinstance(a, Periodic):
+        return f"periodic {a.period} us"
+    if isinstance(a, MinimumSeparationVector):
+        return f"dmin {a.dmin[0]} us (+{len(a.dmin) - 1})"
+    return f"sporadic {a.mit} us"
+
+
+def bounds(
+    procs: Sequence[ProcTiming],
+    models: dict[str, TaskModel | None],
+    switch_us: dict[str, int],
+) -> dict[str, int | None]:
+    """Every process's bound [us]; a process below one without a model has none."""
+    out: dict[str, int | None] = {}
+    by_pu: dict[str, list[ProcTiming]] = {}
+    for p in procs:
+        by_pu.setdefault(p.pu, []).append(p)
+    for pu, members in by_pu.items():
+        have = [m for p in members if (m := models[p.label]) is not None]
+        found = analyse_pu(have, switch_us.get(pu, SWITCH_US)) if have else {}
+        for p in members:
+            m = models[p.label]
+            blind = [q for q in members if models[q.label] is None and q.priority >= p.priority]
+            out[p.label] = None if m is None or blind else found.get(m.name)
+    return out
+
+
+def judge(
+    procs: Sequence[ProcTiming],
+    chains: Sequence[ChainTiming],
+    spec: TimingSpec,
+) -> tuple[list[ProcessResult], list[ChainResult], int]:
+    """Models, bounds (holistic over chains) and verdicts."""
+    models: dict[str, TaskModel | None] = {}
+    why: dict[str, str] = {}
+    for p in procs:
+        models[p.label], why[p.label] = build_model(p, spec.processes.get(p.name))
+    base = dict(models)
+    switch = dict(spec.switch_us)
+    label_of = {(p.pu, p.pid): p.label for p in procs}
+    jitter: dict[str, int] = {}
+    found = bounds(procs, models, switch)
+    iterations = 1
+    while chains and iterations < MAX_ITERATIONS:
+        new = _propagate(chains, base, found, label_of)
+        if new == jitter:
+            break
+        jitter = new
+        for label, j in jitter.items():
+            m = base[label]
+            if m is not None:
+                models[label] = with_jitter(m, j)
+        found = bounds(procs, models, switch)
+        iterations += 1
+    results = [_process_result(p, models[p.label], why[p.label], found[p.label]) for p in procs]
+    chain_results = [_chain_result(c, found, base, label_of) for c in chains]
+    return results, chain_results, iterations
+
+
+def _hops(c: ChainTiming) -> list[tuple[int | None, bool]]:
+    """Per hop: its bound [us] (None unknown) and whether it came from the log."""
+    out: list[tuple[int | None, bool]] = []
+    for i, observed in enumerate(c.hop_max):
+        a, b = c.ends[i], c.ends[i + 1]
+        if a is not None and b is not None and a[0] == b[0]:
+            out.append((0, False))  # a local send is delivered at once
+        elif c.spec.link_us is not None:
+            out.append((c.spec.link_us, False))
+        else:
+            out.append((observed, True))
+    return out
+
+
+def _propagate(
+    chains: Sequence[ChainTiming],
+    base: dict[str, TaskModel | None],
+    found: dict[str, int | None],
+    label_of: dict[tuple[str, int], str],
+) -> dict[str, int]:
+    """The release jitter of every stage after a chain's first [us]."""
+    out: dict[str, int] = {}
+    for c in chains:
+        if any(e is None for e in c.ends):
+            continue
+        labels = [label_of[e] for e in c.ends if e is not None]
+        head = base[labels[0]]
+        if head is None or isinstance(head.arrival, MinimumSeparationVector):
+            continue
+        acc = getattr(head.arrival, "jitter", 0)
+        for i, (hop, _obs) in enumerate(_hops(c)):
+            r = found.get(labels[i])
+            if r is None or hop is None:
+                break
+            acc += r + hop
+            nxt = labels[i + 1]
+            out[nxt] = max(out.get(nxt, 0), acc)
+    return out
+
+
+def _process_result(
+    p: ProcTiming, m: TaskModel | None, why: str, bound: int | None
+) -> ProcessResult:
+    r = ProcessResult(
+        pu=p.pu,
+        pid=p.pid,
+        name=p.name,
+        priority=p.priority,
+        jobs=p.jobs,
+        merged=p.merged,
+        exec_max_us=p.exec_max,
+        exec_max_seq=p.exec_max_seq if p.exec_max is not None else None,
+        exec_p99_us=p.exec_top.quantile(),
+        preemptions_max=p.preemptions_max,
+        dmin_us=p.dmin.vector(),
+        period_us=p.period,
+        resp_max_us=p.resp_max,
+        resp_max_seq=p.resp_max_seq if p.resp_max is not None else None,
+        resp_max_end_seq=p.resp_max_end_seq if p.resp_max is not None else None,
+        resp_p99_us=p.resp_top.quantile(),
+        open_age_us=p.open_age,
+        model="" if m is None else m.source,
+        wcet_us=None if m is None else m.wcet_us,
+        arrival="" if m is None else arrival_text(m.arrival),
+        bound_us=bound,
+        slack_us=None,
+        verdict=OK,
+        deadline_us=None if m is None else m.deadline_us,
+    )
+    if m is None:
+        r.verdict, r.why = NO_MODEL, why
+    elif bound is None:
+        r.verdict = NO_MODEL if why else UNSCHEDULABLE
+        r.why = why or "the busy window does not end: no bound"
+        if not why and r.resp_max_us is None:
+            r.why += " (and no job finished)"
+    else:
+        worst = max(p.resp_max or 0, p.open_age or 0)
+        r.slack_us = bound - worst
+        problems: list[tuple[str, int]] = []
+        if p.resp_max is not None and p.resp_max > bound:
+            problems.append((f"a job took {p.resp_max} us > bound {bound} us", p.resp_max_seq))
+        if p.open_age is not None and p.open_age > bound and p.open_seq is not None:
+            problems.append((f"a job still open after {p.open_age} us > bound", p.open_seq))
+        if m.source == "declared" and p.exec_max is not None and p.exec_max > m.wcet_us:
+            problems.append(
+                (f"a job executed {p.exec_max} us > declared WCET {m.wcet_us} us", p.exec_max_seq)
+            )
+        if problems:
+            r.verdict = VIOLATION
+            r.why = "; ".join(text for text, _ in problems)
+            r.verdict_seq = problems[0][1]
+        elif m.source == "observed":
+            r.why = OBSERVED_NOTE
+    if r.deadline_us is not None:
+        _deadline(r, p)
+    return r
+
+
+def _deadline(r: ProcessResult, p: ProcTiming) -> None:
+    d = r.deadline_us
+    assert d is not None
+    if p.resp_max is not None and p.resp_max > d:
+        r.deadline_verdict, r.deadline_seq = MISSED, p.resp_max_seq
+    elif p.open_age is not None and p.open_age > d:
+        r.deadline_verdict, r.deadline_seq = MISSED, p.open_seq
+    elif r.bound_us is None or r.bound_us > d:
+        r.deadline_verdict = f"{MET} (not guaranteed: the bound exceeds it)"
+    else:
+        r.deadline_verdict = MET
+
+
+def _chain_result(
+    c: ChainTiming,
+    found: dict[str, int | None],
+    base: dict[str, TaskModel | None],
+    label_of: dict[tuple[str, int], str],
+) -> ChainResult:
+    r = ChainResult(
+        path=list(c.spec.path),
+        instances=c.instances,
+        lat_max_us=c.lat_max,
+        lat_max_seq=c.lat_max_seq if c.lat_max is not None else None,
+        lat_p99_us=c.lat_top.quantile(),
+        hop_max_us=list(c.hop_max),
+        model="",
+        bound_us=None,
+        verdict=OK,
+        deadline_us=c.spec.deadline_us,
+    )
+    if any(e is None for e in c.ends):
+        missing = [n for n, e in zip(c.spec.path, c.ends, strict=True) if e is None]
+        r.verdict, r.why = NO_MODEL, f"no process {', '.join(missing)} in the log"
+    else:
+        labels = [label_of[e] for e in c.ends if e is not None]
+        hops = _hops(c)
+        rs = [found.get(label) for label in labels]
+        observed = any(obs for _, obs in hops) or any(
+            (m := base[label]) is None or m.source == "observed" for label in labels
+        )
+        r.model = "observed" if observed else "declared"
+        if any(m is None for m in (base[label] for label in labels)):
+            r.verdict, r.why = NO_MODEL, "a stage has no model"
+        elif any(x is None for x in rs) or any(h is None for h, _ in hops):
+            r.verdict, r.why = UNSCHEDULABLE, "a stage or a hop has no bound"
+        else:
+            r.bound_us = sum(x for x in rs if x is not None) + sum(h for h, _ in hops if h)
+            if c.lat_max is not None and c.lat_max > r.bound_us:
+                r.verdict = VIOLATION
+                r.why = f"an instance took {c.lat_max} us > bound {r.bound_us} us"
+            elif observed:
+                r.why = OBSERVED_NOTE
+    if r.deadline_us is not None:
+        if c.lat_max is not None and c.lat_max > r.deadline_us:
+            r.deadline_verdict = MISSED
+        elif r.bound_us is None or r.bound_us > r.deadline_us:
+            r.deadline_verdict = f"{MET} (not guaranteed: the bound exceeds it)"
+        else:
+            r.deadline_verdict = MET
+    return r

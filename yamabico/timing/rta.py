@@ -1,0 +1,124 @@
+"""Fixed-priority preemptive response-time analysis per PU, with the RCS cost model.
+
+The analysis itself is ``response-time-analysis`` (pyRTA: the busy-window analyses
+verified in Coq by the PROSA project). This module maps RCS onto it:
+
+- one PU is one ideal uniprocessor; a process is a task; its priority is RCS's
+  ("the highest priority one is selected to be in running state"), higher first;
+- fully preemptive: "there is a running one which has a higher priority" preempts at
+  once, and an SVC's cost is preemptible like ``Compute`` (docs/kernel.md);
+- equal priorities run FIFO in RCS; pyRTA counts every other task of equal priority
+  as interference, which covers FIFO;
+- the context switch: RCS charges ``switch_us`` to the process switched in. A job's
+  own first dispatch is in its WCET; the resumption of a job it preempted is charged
+  to each *interfering* job: ``C_j + switch_us`` in the analysis of another task.
+
+Discussion: pyRTA's ``Task`` is a value (dataclass equality), and its FP analysis
+drops "the task under analysis" by equality; two processes with the same parameters
+would drop each other. ``_Named`` adds the process's name to the value.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Final, Literal, TypeAlias
+
+from response_time_analysis import fp
+from response_time_analysis.model import (
+    WCET,
+    FullyPreemptive,
+    IdealProcessor,
+    MinimumSeparationVector,
+    Periodic,
+    PeriodicWithJitter,
+    Priority,
+    Sporadic,
+    Task,
+    taskset,
+)
+
+Arrival: TypeAlias = Periodic | PeriodicWithJitter | Sporadic | MinimumSeparationVector
+Source: TypeAlias = Literal["declared", "observed"]
+HORIZON_FACTOR: Final = 1000  # give up on a busy window this many periods long
+
+
+@dataclass(frozen=True)
+class _Named(Task):
+    name: str = ""
+
+
+@dataclass(frozen=True, slots=True)
+class TaskModel:
+    """The timing model of one process: declared in the scenario or taken from the log."""
+
+    name: str
+    pu: str
+    priority: int
+    wcet_us: int
+    arrival: Arrival
+    source: Source
+    deadline_us: int | None = None
+
+    def rate_bound(self) -> float:
+        """An upper bound on the long-run utilisation of this task (jobs x WCET / time)."""
+        a = self.arrival
+        if isinstance(a, Periodic | PeriodicWithJitter):
+            return self.wcet_us / a.period
+        if isinstance(a, Sporadic):
+            return self.wcet_us / a.mit
+        # k + 1 jobs take at least dmin[k - 1]: at most k per dmin[k - 1] in the long run
+        k = len(a.dmin)
+        return math.inf if a.dmin[-1] == 0 else self.wcet_us * k / a.dmin[-1]
+
+    def span(self) -> int:
+        """A time scale of the arrivals [us]: the period, or the vector's last window."""
+        a = self.arrival
+        if isinstance(a, Periodic | PeriodicWithJitter):
+            return a.period + getattr(a, "jitter", 0)
+        if isinstance(a, Sporadic):
+            return a.mit
+        return max(1, a.dmin[-1])
+
+
+def with_jitter(model: TaskModel, jitter_us: int) -> TaskModel:
+    """The model with its release jitter set to ``jitter_us`` (holistic analysis)."""
+    a = model.arrival
+    if isinstance(a, Periodic | PeriodicWithJitter):
+        period = a.period
+    elif isinstance(a, Sporadic):
+        period = a.mit
+    else:
+        return model  # an observed arrival curve already shows the jitter there was
+    new: Arrival = PeriodicWithJitter(period, jitter_us) if jitter_us else Periodic(period)
+    return TaskModel(
+        model.name, model.pu, model.priority, model.wcet_us, new, model.source, model.deadline_us
+    )
+
+
+def analyse_pu(models: Sequence[TaskModel], switch_us: int) -> dict[str, int | None]:
+    """The response-time bound [us] of every task of one PU (None: the busy window diverges)."""
+    out: dict[str, int | None] = {}
+    for tua in models:
+        hep = [m for m in models if m.priority >= tua.priority]
+        load = sum(m.rate_bound() for m in hep if m is not tua) + tua.rate_bound()
+        extra = sum(switch_us / m.span() for m in hep if m is not tua)
+        if load + extra >= 1.0:
+            out[tua.name] = None  # over 100 %: no level-i busy window ends
+            continue
+        tasks = [
+            _Named(
+                m.arrival,
+                FullyPreemptive(WCET(m.wcet_us + (0 if m is tua else switch_us))),
+                None,
+                Priority(m.priority),
+                name=m.name,
+            )
+            for m in models
+        ]
+        under = tasks[models.index(tua)]
+        horizon = HORIZON_FACTOR * max(m.span() for m in hep)
+        sol = fp.rta(taskset(tasks), under, IdealProcessor(), horizon=horizon)
+        out[tua.name] = sol.response_time_bound
+    return out
