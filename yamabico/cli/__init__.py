@@ -31,6 +31,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "replay": ("yamabico.cli.replay", "replay_cmd"),
     "fuzz": ("yamabico.cli.fuzz", "fuzz"),
     "reproduce": ("yamabico.cli.reproduce", "reproduce_cmd"),
+    "timing": ("yamabico.cli.timing", "timing_cmd"),
 }
 
 

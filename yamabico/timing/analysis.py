@@ -33,7 +33,7 @@ from yamabico.timing.report import (
     ChainResult,
     ProcessResult,
 )
-from yamabico.timing.rta import Arrival, Source, TaskModel, analyse_pu, with_jitter
+from yamabico.timing.rta import Arrival, Bound, Source, TaskModel, analyse_pu, with_jitter
 
 MAX_ITERATIONS: Final = 64  # of the holistic fixed point
 
@@ -55,7 +55,7 @@ def build_model(p: ProcTiming, d: Declared | None) -> tuple[TaskModel | None, st
         if not vector:
             return None, f"released {p.dmin.n} time(s): too few to observe its arrivals"
         arrival = MinimumSeparationVector(list(vector))
-    wcet = d.wcet_us if d.wcet_us is not None else p.exec_max
+    wcet = d.wcet_us if d.wcet_us is not None else p.exec_unit_max
     if wcet is None or wcet < 1:
         return None, "no finished job: its execution time is unknown"
     source: Source = "declared" if declared else "observed"
@@ -77,9 +77,9 @@ def bounds(
     procs: Sequence[ProcTiming],
     models: dict[str, TaskModel | None],
     switch_us: dict[str, int],
-) -> dict[str, int | None]:
-    """Every process's bound [us]; a process below one without a model has none."""
-    out: dict[str, int | None] = {}
+) -> dict[str, Bound]:
+    """Every process's bounds; a process below one without a model has none."""
+    out: dict[str, Bound] = {}
     by_pu: dict[str, list[ProcTiming]] = {}
     for p in procs:
         by_pu.setdefault(p.pu, []).append(p)
@@ -142,7 +142,7 @@ def _hops(c: ChainTiming) -> list[tuple[int | None, bool]]:
 def _propagate(
     chains: Sequence[ChainTiming],
     base: dict[str, TaskModel | None],
-    found: dict[str, int | None],
+    found: dict[str, Bound],
     label_of: dict[tuple[str, int], str],
 ) -> dict[str, int]:
     """The release jitter of every stage after a chain's first [us]."""
@@ -156,18 +156,17 @@ def _propagate(
             continue
         acc = getattr(head.arrival, "jitter", 0)
         for i, (hop, _obs) in enumerate(_hops(c)):
-            r = found.get(labels[i])
-            if r is None or hop is None:
+            b = found.get(labels[i])
+            if b is None or hop is None:
                 break
-            acc += r + hop
+            acc += b[0] + hop
             nxt = labels[i + 1]
             out[nxt] = max(out.get(nxt, 0), acc)
     return out
 
 
-def _process_result(
-    p: ProcTiming, m: TaskModel | None, why: str, bound: int | None
-) -> ProcessResult:
+def _process_result(p: ProcTiming, m: TaskModel | None, why: str, bounds_: Bound) -> ProcessResult:
+    bound, busy = bounds_ if bounds_ is not None else (None, None)
     r = ProcessResult(
         pu=p.pu,
         pid=p.pid,
@@ -190,6 +189,7 @@ def _process_result(
         wcet_us=None if m is None else m.wcet_us,
         arrival="" if m is None else arrival_text(m.arrival),
         bound_us=bound,
+        busy_bound_us=busy,
         slack_us=None,
         verdict=OK,
         deadline_us=None if m is None else m.deadline_us,
@@ -202,17 +202,27 @@ def _process_result(
         if not why and r.resp_max_us is None:
             r.why += " (and no job finished)"
     else:
-        worst = max(p.resp_max or 0, p.open_age or 0)
-        r.slack_us = bound - worst
+        assert busy is not None
+        if p.single_max is not None:
+            r.slack_us = bound - p.single_max
         problems: list[tuple[str, int]] = []
-        if p.resp_max is not None and p.resp_max > bound:
-            problems.append((f"a job took {p.resp_max} us > bound {bound} us", p.resp_max_seq))
-        if p.open_age is not None and p.open_age > bound and p.open_seq is not None:
-            problems.append((f"a job still open after {p.open_age} us > bound", p.open_seq))
-        if m.source == "declared" and p.exec_max is not None and p.exec_max > m.wcet_us:
+        if p.single_max is not None and p.single_max > bound:
+            problems.append((f"a job took {p.single_max} us > bound {bound} us", p.single_seq))
+        if p.busy_max is not None and p.busy_max > busy:
             problems.append(
-                (f"a job executed {p.exec_max} us > declared WCET {m.wcet_us} us", p.exec_max_seq)
+                (f"a job of several messages took {p.busy_max} us > busy window {busy} us",
+                 p.busy_seq)
+            )  # fmt: skip
+        if p.open_age is not None and p.open_age > busy and p.open_seq is not None:
+            problems.append(
+                (f"a job still open after {p.open_age} us > busy window {busy} us", p.open_seq)
             )
+        unit = p.exec_unit_max
+        if m.source == "declared" and unit is not None and unit > m.wcet_us:
+            problems.append(
+                (f"a job executed {unit} us a message > declared WCET {m.wcet_us} us",
+                 p.exec_unit_seq)
+            )  # fmt: skip
         if problems:
             r.verdict = VIOLATION
             r.why = "; ".join(text for text, _ in problems)
@@ -239,7 +249,7 @@ def _deadline(r: ProcessResult, p: ProcTiming) -> None:
 
 def _chain_result(
     c: ChainTiming,
-    found: dict[str, int | None],
+    found: dict[str, Bound],
     base: dict[str, TaskModel | None],
     label_of: dict[tuple[str, int], str],
 ) -> ChainResult:
@@ -261,7 +271,7 @@ def _chain_result(
     else:
         labels = [label_of[e] for e in c.ends if e is not None]
         hops = _hops(c)
-        rs = [found.get(label) for label in labels]
+        rs = [b[0] if (b := found.get(label)) is not None else None for label in labels]
         observed = any(obs for _, obs in hops) or any(
             (m := base[label]) is None or m.source == "observed" for label in labels
         )

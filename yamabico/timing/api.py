@@ -7,7 +7,7 @@ from collections.abc import Callable, Iterable
 
 from yamabico.timing.analysis import judge
 from yamabico.timing.chains import ChainTracker
-from yamabico.timing.declared import TimingSpec, spec_from_text
+from yamabico.timing.declared import TimingError, TimingSpec, spec_from_text
 from yamabico.timing.jobs import Job, JobDeriver
 from yamabico.timing.report import TimingReport
 from yamabico.trace.events import Event
@@ -23,6 +23,11 @@ def deriver_for(spec: TimingSpec, on_job: Callable[[Job], None] | None = None) -
 def report_of(d: JobDeriver, spec: TimingSpec, *, path: str = "", problem: str | None = None
               ) -> TimingReport:  # fmt: skip
     """Judge what ``d`` has seen against ``spec``."""
+    names = {p.name for p in d.processes()}
+    for name in [*spec.processes, *(n for c in spec.chains for n in c.path)]:
+        if name not in names:
+            known = ", ".join(sorted(names)) or "none"
+            raise TimingError(f"{spec.source}: timing: no process {name!r} in the log ({known})")
     chains = d.chains.chains if d.chains is not None else []
     procs, chain_results, iterations = judge(d.processes(), chains, spec)
     if not d.complete and problem is None:
@@ -42,6 +47,7 @@ def timing_log(
     path: str | os.PathLike[str],
     *,
     scenario_text: str | None = None,
+    scenario_source: str = "scenario",
     on_job: Callable[[Job], None] | None = None,
 ) -> TimingReport:
     """Analyse a log; its own scenario's ``[timing]`` unless ``scenario_text`` is given.
@@ -50,9 +56,11 @@ def timing_log(
     ``[timing]`` table cannot be used.
     """
     with open_log(path) as log:
-        text = scenario_text if scenario_text is not None else log.scenario_text
-        spec = spec_from_text(text, f"{os.fspath(path)} (scenario)" if scenario_text is None
-                              else "scenario")  # fmt: skip
+        if scenario_text is None:
+            text, source = log.scenario_text, f"{os.fspath(path)} (its scenario)"
+        else:
+            text, source = scenario_text, scenario_source
+        spec = spec_from_text(text, source)
         d = deriver_for(spec, on_job)
         for batch in log.event_batches():
             d.feed(batch)

@@ -68,6 +68,7 @@ class TimingSpec:
     processes: Mapping[str, Declared] = field(default_factory=dict)
     chains: tuple[ChainSpec, ...] = ()
     switch_us: Mapping[str, int] = field(default_factory=dict)  # per PU, when not 30 us
+    source: str = "scenario"  # where the table came from, for messages
 
 
 def _int(value: Any, where: str, lo: int) -> int:
@@ -121,7 +122,7 @@ def spec_from_text(text: str | None, source: str = "scenario") -> TimingSpec:
             jitter_us=_int(get("jitter_us", 0), where, 0),
             deadline_us=None if get("deadline_us") is None else _int(get("deadline_us"), where, 1),
         )
-    return TimingSpec(procs, tuple(chains), switch)
+    return TimingSpec(procs, tuple(chains), switch, source)
 
 
 def _chain(row: Any, where: str) -> ChainSpec:

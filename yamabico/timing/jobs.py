@@ -76,6 +76,8 @@ class ProcTiming:
         "exec_max",
         "exec_max_seq",
         "exec_top",
+        "exec_unit_max",
+        "exec_unit_seq",
         "faulted",
         "in_job",
         "job_merged",
@@ -100,6 +102,10 @@ class ProcTiming:
         "resp_max_end_seq",
         "resp_max_seq",
         "resp_top",
+        "single_max",
+        "single_seq",
+        "busy_max",
+        "busy_seq",
         "run_since",
         "run_us",
         "switch_us",
@@ -131,6 +137,14 @@ class ProcTiming:
         self.resp_max_seq = 0
         self.resp_max_end_seq = 0
         self.resp_top = Top()
+        # A job that processed one message is bounded by R; one that merged several is a
+        # busy period of the process, bounded by the busy window L (docs/timing.md).
+        self.single_max: int | None = None
+        self.single_seq = 0
+        self.busy_max: int | None = None
+        self.busy_seq = 0
+        self.exec_unit_max: int | None = None  # execution per message processed [us]
+        self.exec_unit_seq = 0
         self.preemptions_max = 0
         self.dmin = Dmin(DMIN_DEPTH)
         self.rcs_prev: int | None = None  # release time of the last RCS-released job
@@ -184,6 +198,15 @@ class ProcTiming:
             self.resp_max_seq = self.release_seq
             self.resp_max_end_seq = seq
         self.resp_top.add(response)
+        merged = self.job_merged
+        if merged == 0:
+            if self.single_max is None or response > self.single_max:
+                self.single_max, self.single_seq = response, self.release_seq
+        elif self.busy_max is None or response > self.busy_max:
+            self.busy_max, self.busy_seq = response, self.release_seq
+        unit = -(-exec_us // (1 + merged))
+        if self.exec_unit_max is None or unit > self.exec_unit_max:
+            self.exec_unit_max, self.exec_unit_seq = unit, self.release_seq
         if preemptions > self.preemptions_max:
             self.preemptions_max = preemptions
         return Job(

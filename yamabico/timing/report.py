@@ -38,7 +38,8 @@ class ProcessResult:
     model: str  # "declared", "observed" or "" (no model)
     wcet_us: int | None  # the WCET the analysis used
     arrival: str  # the arrival model the analysis used
-    bound_us: int | None  # response-time bound R
+    bound_us: int | None  # response-time bound R of a job of one message
+    busy_bound_us: int | None  # busy-window bound L: of a job that merged several messages
     slack_us: int | None  # bound - observed max
     verdict: str
     verdict_seq: int | None = None

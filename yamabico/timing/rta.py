@@ -97,9 +97,12 @@ def with_jitter(model: TaskModel, jitter_us: int) -> TaskModel:
     )
 
 
-def analyse_pu(models: Sequence[TaskModel], switch_us: int) -> dict[str, int | None]:
-    """The response-time bound [us] of every task of one PU (None: the busy window diverges)."""
-    out: dict[str, int | None] = {}
+Bound: TypeAlias = tuple[int, int] | None  # (response-time bound R, busy-window bound L) [us]
+
+
+def analyse_pu(models: Sequence[TaskModel], switch_us: int) -> dict[str, Bound]:
+    """The bounds of every task of one PU (None: the busy window diverges)."""
+    out: dict[str, Bound] = {}
     for tua in models:
         hep = [m for m in models if m.priority >= tua.priority]
         load = sum(m.rate_bound() for m in hep if m is not tua) + tua.rate_bound()
@@ -120,5 +123,6 @@ def analyse_pu(models: Sequence[TaskModel], switch_us: int) -> dict[str, int | N
         under = tasks[models.index(tua)]
         horizon = HORIZON_FACTOR * max(m.span() for m in hep)
         sol = fp.rta(taskset(tasks), under, IdealProcessor(), horizon=horizon)
-        out[tua.name] = sol.response_time_bound
+        r, busy = sol.response_time_bound, sol.busy_window_bound
+        out[tua.name] = None if r is None or busy is None else (r, busy)
     return out
