@@ -62,7 +62,8 @@ def test_later_jobs_stay_below_the_bound() -> None:
     run = run_set(BURNS_WELLINGS, until_units=400)
     for p in run.report.processes:
         assert p.jobs > 10
-        assert p.resp_p99_us is not None and p.resp_p99_us <= p.bound_us
+        assert p.resp_p99_us is not None and p.bound_us is not None
+        assert p.resp_p99_us <= p.bound_us
         assert p.slack_us == 0
 
 
@@ -123,14 +124,17 @@ def test_a_planted_overrun_is_a_violation_at_the_right_seq() -> None:
 
 
 def test_the_6809_cost_model_bounds_every_observed_response() -> None:
-    """With the default costs (context switch 30 us) the bound covers every job; at the
-    critical instant it exceeds the observed worst by at most a switch per job of a
-    higher priority (the resumptions the synchronous jobs did not cause)."""
+    """With the default costs (context switch 30 us) the bound covers every job and the
+    highest priority reaches it. Lower down it is pessimistic: the analysis charges a
+    switch to every interfering job, and the processes' alarms, re-armed late because
+    of interference, release them less often than the minimum inter-arrival time."""
     costs = CostModel()
     for tasks in (BURNS_WELLINGS, JOSEPH_PANDYA):
         run = run_set(tasks, costs=costs, until_units=400)
         for i, p in enumerate(run.report.processes):
             assert p.verdict == OK, (p.name, p.why)
+            assert p.resp_max_us is not None and p.bound_us is not None
+            assert p.exec_max_us is not None
             assert p.resp_max_us <= p.bound_us
             assert p.exec_max_us <= tasks[i][0] * UNIT_US + job_cost(costs)
         top = run.proc("T1")
