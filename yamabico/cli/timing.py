@@ -17,7 +17,7 @@ from rich.markup import escape
 from rich.table import Table
 
 from yamabico.timing import TimingReport, timing_log
-from yamabico.timing.report import MISSED, OK, VIOLATION
+from yamabico.timing.report import MISSED, OBSERVED_NOTE, OK, VIOLATION
 
 
 def _us(value: int | None) -> str:
@@ -52,6 +52,7 @@ def render(report: TimingReport, console: Console) -> None:
     ):
         table.add_column(col, justify=justify)  # type: ignore[arg-type]
     notes: list[str] = []
+    observed: list[str] = []
     for p in report.processes:
         verdict = _colour(p.verdict)
         if p.verdict_seq is not None:
@@ -68,7 +69,9 @@ def render(report: TimingReport, console: Console) -> None:
             _us(p.slack_us),
             verdict,
         )
-        if p.why:
+        if p.why == OBSERVED_NOTE:
+            observed.append(f"{p.pu}/{p.name}")
+        elif p.why:
             notes.append(f"  {escape(p.pu)}/{escape(p.name)}: {escape(p.why)}")
         if p.period_us is not None:
             mean, lo, hi = p.period_us
@@ -77,6 +80,8 @@ def render(report: TimingReport, console: Console) -> None:
                 f"{mean:,} us (min {lo:,}, max {hi:,})"
             )
     console.print(table)
+    if observed:
+        console.print(f"  models from the log ({OBSERVED_NOTE}): {escape(', '.join(observed))}")
     for line in notes:
         console.print(line)
     declared = [p for p in report.processes if p.deadline_us is not None]

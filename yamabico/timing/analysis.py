@@ -38,11 +38,20 @@ from yamabico.timing.rta import Arrival, Bound, Source, TaskModel, analyse_pu, w
 MAX_ITERATIONS: Final = 64  # of the holistic fixed point
 
 
-def build_model(p: ProcTiming, d: Declared | None) -> tuple[TaskModel | None, str]:
-    """The model of one process, or None and why not."""
+def build_model(
+    p: ProcTiming, d: Declared | None, inherited_us: int | None = None
+) -> tuple[TaskModel | None, str]:
+    """The model of one process, or None and why not.
+
+    ``inherited_us``: the period of the chain this process is a later stage of, when the
+    chain's head declares one; a stage released by its predecessor's messages then has
+    the head's period and the jitter of the holistic analysis.
+    """
     d = d or Declared()
     arrival: Arrival | None = None
-    if d.period_us is not None:
+    if d.period_us is None and d.min_interarrival_us is None and inherited_us is not None:
+        arrival = Periodic(inherited_us)
+    elif d.period_us is not None:
         arrival = (
             PeriodicWithJitter(d.period_us, d.jitter_us) if d.jitter_us else Periodic(d.period_us)
         )
@@ -101,11 +110,14 @@ def judge(
     """Models, bounds (holistic over chains) and verdicts."""
     models: dict[str, TaskModel | None] = {}
     why: dict[str, str] = {}
+    label_of = {(p.pu, p.pid): p.label for p in procs}
+    inherited = _inherited(chains, spec, label_of)
     for p in procs:
-        models[p.label], why[p.label] = build_model(p, spec.processes.get(p.name))
+        models[p.label], why[p.label] = build_model(
+            p, spec.processes.get(p.name), inherited.get(p.label)
+        )
     base = dict(models)
     switch = dict(spec.switch_us)
-    label_of = {(p.pu, p.pid): p.label for p in procs}
     jitter: dict[str, int] = {}
     found = bounds(procs, models, switch)
     iterations = 1
@@ -123,6 +135,23 @@ def judge(
     results = [_process_result(p, models[p.label], why[p.label], found[p.label]) for p in procs]
     chain_results = [_chain_result(c, found, base, label_of) for c in chains]
     return results, chain_results, iterations
+
+
+def _inherited(
+    chains: Sequence[ChainTiming], spec: TimingSpec, label_of: dict[tuple[str, int], str]
+) -> dict[str, int]:
+    """The period each later stage of a chain takes from a periodic head [us]."""
+    out: dict[str, int] = {}
+    for c in chains:
+        head = spec.processes.get(c.spec.path[0])
+        period = None if head is None else (head.period_us or head.min_interarrival_us)
+        if period is None:
+            continue
+        for end in c.ends[1:]:
+            if end is not None:
+                label = label_of[end]
+                out[label] = min(out.get(label, period), period)
+    return out
 
 
 def _hops(c: ChainTiming) -> list[tuple[int | None, bool]]:
@@ -282,9 +311,15 @@ def _chain_result(
             r.verdict, r.why = UNSCHEDULABLE, "a stage or a hop has no bound"
         else:
             r.bound_us = sum(x for x in rs if x is not None) + sum(h for h, _ in hops if h)
+            over = [
+                f"hop {i + 1} took {seen} us > link_us {h} us"
+                for i, ((h, obs), seen) in enumerate(zip(hops, c.hop_max, strict=True))
+                if not obs and h is not None and seen is not None and seen > h
+            ]
             if c.lat_max is not None and c.lat_max > r.bound_us:
-                r.verdict = VIOLATION
-                r.why = f"an instance took {c.lat_max} us > bound {r.bound_us} us"
+                over.insert(0, f"an instance took {c.lat_max} us > bound {r.bound_us} us")
+            if over:
+                r.verdict, r.why = VIOLATION, "; ".join(over)
             elif observed:
                 r.why = OBSERVED_NOTE
     if r.deadline_us is not None:

@@ -71,6 +71,8 @@ class ProcTiming:
 
     __slots__ = (
         "alarms",
+        "busy_max",
+        "busy_seq",
         "dispatches",
         "dmin",
         "exec_max",
@@ -102,12 +104,10 @@ class ProcTiming:
         "resp_max_end_seq",
         "resp_max_seq",
         "resp_top",
-        "single_max",
-        "single_seq",
-        "busy_max",
-        "busy_seq",
         "run_since",
         "run_us",
+        "single_max",
+        "single_seq",
         "switch_us",
     )
 
