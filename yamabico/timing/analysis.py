@@ -59,16 +59,21 @@ def build_model(
         # a jittered sporadic release is covered by the same arrival curve
         arrival = PeriodicWithJitter(d.min_interarrival_us, d.jitter_us)
     declared = arrival is not None and d.wcet_us is not None
+    per_message = arrival is not None
     if arrival is None:
         vector = p.dmin.vector()
         if not vector:
             return None, f"released {p.dmin.n} time(s): too few to observe its arrivals"
         arrival = MinimumSeparationVector(list(vector))
-    wcet = d.wcet_us if d.wcet_us is not None else p.exec_unit_max
+    # Declared arrivals count messages: a WCET is per message. Observed arrivals count
+    # jobs (a job may have merged messages): its WCET is that of a whole job.
+    observed_wcet = p.exec_unit_max if per_message else p.exec_max
+    wcet = d.wcet_us if d.wcet_us is not None else observed_wcet
     if wcet is None or wcet < 1:
         return None, "no finished job: its execution time is unknown"
     source: Source = "declared" if declared else "observed"
-    return TaskModel(p.name, p.pu, p.priority, wcet, arrival, source, d.deadline_us), ""
+    model = TaskModel(p.name, p.pu, p.priority, wcet, arrival, source, d.deadline_us, per_message)
+    return model, ""
 
 
 def arrival_text(a: Arrival) -> str:
@@ -232,26 +237,11 @@ def _process_result(p: ProcTiming, m: TaskModel | None, why: str, bounds_: Bound
             r.why += " (and no job finished)"
     else:
         assert busy is not None
-        if p.single_max is not None:
+        problems = _per_message(p, m, bound, busy) if m.per_message else _per_job(p, m, bound)
+        if m.per_message and p.single_max is not None:
             r.slack_us = bound - p.single_max
-        problems: list[tuple[str, int]] = []
-        if p.single_max is not None and p.single_max > bound:
-            problems.append((f"a job took {p.single_max} us > bound {bound} us", p.single_seq))
-        if p.busy_max is not None and p.busy_max > busy:
-            problems.append(
-                (f"a job of several messages took {p.busy_max} us > busy window {busy} us",
-                 p.busy_seq)
-            )  # fmt: skip
-        if p.open_age is not None and p.open_age > busy and p.open_seq is not None:
-            problems.append(
-                (f"a job still open after {p.open_age} us > busy window {busy} us", p.open_seq)
-            )
-        unit = p.exec_unit_max
-        if m.source == "declared" and unit is not None and unit > m.wcet_us:
-            problems.append(
-                (f"a job executed {unit} us a message > declared WCET {m.wcet_us} us",
-                 p.exec_unit_seq)
-            )  # fmt: skip
+        elif not m.per_message and p.resp_max is not None:
+            r.slack_us = bound - p.resp_max
         if problems:
             r.verdict = VIOLATION
             r.why = "; ".join(text for text, _ in problems)
@@ -261,6 +251,42 @@ def _process_result(p: ProcTiming, m: TaskModel | None, why: str, bounds_: Bound
     if r.deadline_us is not None:
         _deadline(r, p)
     return r
+
+
+def _per_job(p: ProcTiming, m: TaskModel, bound: int) -> list[tuple[str, int]]:
+    """Arrivals and WCET count jobs: every job's response is bounded by R."""
+    problems: list[tuple[str, int]] = []
+    if p.resp_max is not None and p.resp_max > bound:
+        problems.append((f"a job took {p.resp_max} us > bound {bound} us", p.resp_max_seq))
+    if p.open_age is not None and p.open_age > bound and p.open_seq is not None:
+        problems.append((f"a job still open after {p.open_age} us > bound {bound} us", p.open_seq))
+    if p.exec_max is not None and p.exec_max > m.wcet_us:
+        problems.append((f"a job executed {p.exec_max} us > WCET {m.wcet_us} us", p.exec_max_seq))
+    return problems
+
+
+def _per_message(p: ProcTiming, m: TaskModel, bound: int, busy: int) -> list[tuple[str, int]]:
+    """Arrivals and WCET count messages: a job of one message is bounded by R, a job that
+    merged several is a busy period of the process, bounded by the busy window L."""
+    problems: list[tuple[str, int]] = []
+    if p.single_max is not None and p.single_max > bound:
+        problems.append((f"a job took {p.single_max} us > bound {bound} us", p.single_seq))
+    if p.busy_max is not None and p.busy_max > busy:
+        problems.append(
+            (f"a job of several messages took {p.busy_max} us > busy window {busy} us",
+             p.busy_seq)
+        )  # fmt: skip
+    if p.open_age is not None and p.open_age > busy and p.open_seq is not None:
+        problems.append(
+            (f"a job still open after {p.open_age} us > busy window {busy} us", p.open_seq)
+        )
+    unit = p.exec_unit_max
+    if unit is not None and unit > m.wcet_us:
+        problems.append(
+            (f"a job executed {unit} us a message > declared WCET {m.wcet_us} us",
+             p.exec_unit_seq)
+        )  # fmt: skip
+    return problems
 
 
 def _deadline(r: ProcessResult, p: ProcTiming) -> None:

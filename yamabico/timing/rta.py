@@ -60,6 +60,7 @@ class TaskModel:
     arrival: Arrival
     source: Source
     deadline_us: int | None = None
+    per_message: bool = True  # arrivals count messages (declared), not jobs (observed)
 
     def rate_bound(self) -> float:
         """An upper bound on the long-run utilisation of this task (jobs x WCET / time)."""
@@ -93,7 +94,14 @@ def with_jitter(model: TaskModel, jitter_us: int) -> TaskModel:
         return model  # an observed arrival curve already shows the jitter there was
     new: Arrival = PeriodicWithJitter(period, jitter_us) if jitter_us else Periodic(period)
     return TaskModel(
-        model.name, model.pu, model.priority, model.wcet_us, new, model.source, model.deadline_us
+        model.name,
+        model.pu,
+        model.priority,
+        model.wcet_us,
+        new,
+        model.source,
+        model.deadline_us,
+        model.per_message,
     )
 
 
