@@ -46,6 +46,9 @@ def _summary(result: ReplayResult, where: str) -> str:
 @click.option("--connect", metavar="URL", help="Stream to a running viewer (URL or port).")
 @click.option("--no-verify", is_flag=True, help="Do not audit the log (no /verify/violations).")
 @click.option(
+    "--timing", is_flag=True, help="Add each process's response-time track (docs/timing.md)."
+)
+@click.option(
     "--window-ms",
     type=click.IntRange(min=1),
     default=1000,
@@ -59,6 +62,7 @@ def replay_cmd(
     serve: bool,
     connect: str | None,
     no_verify: bool,
+    timing: bool,
     window_ms: int,
     quiet: bool,
 ) -> None:
@@ -74,7 +78,9 @@ def replay_cmd(
     try:
         if chosen.notice:
             click.echo(chosen.notice, err=True)
-        result = replay_log(log, chosen.target, check=not no_verify, window_ms=window_ms)
+        result = replay_log(
+            log, chosen.target, check=not no_verify, window_ms=window_ms, timing=timing
+        )
         if not quiet:
             click.echo(_summary(result, chosen.target.describe()))
         if chosen.serve is not None:

@@ -76,6 +76,7 @@ def replay_events(
     report_from: Callable[[], Report] | None = None,
     graph_from: Callable[[], nx.MultiDiGraph] | None = None,
     records: Iterable[Record] | None = None,
+    timing: bool = False,
 ) -> ReplayResult:
     """Replay a run into ``target``.
 
@@ -94,6 +95,7 @@ def replay_events(
         records: the events and the messages in one stream, in the order written
             (``LogReader.records``); when given, the pass reads it instead of
             ``source()`` and ``channels``.
+        timing: add each process's response-time track (a second read of ``source()``).
     """
     import rerun as rr
 
@@ -141,6 +143,11 @@ def replay_events(
         if report is not None:
             found = violations.log_violations(recorder, report, timeline.world.position_at)
         nodes, edges = graph.log_graph(recorder, g, timeline.procs.pus)
+        if timing:
+            from yamabico.replay.responses import log_responses
+
+            with collector.paused():
+                log_responses(recorder, timeline.procs, audit.until_failure(source()))
         recorder.ensure_attached()
     finally:
         if recorder.attached:
@@ -169,6 +176,7 @@ def replay_log(
     check: bool = True,
     window_ms: int = 1000,
     parallel: bool = True,
+    timing: bool = False,
 ) -> ReplayResult:
     """Replay a recorded log; raises ``NotALogError`` when it cannot be read as one.
 
@@ -207,6 +215,7 @@ def replay_log(
             report_from=report_from,
             graph_from=graph_from,
             records=log.records(world.TOPICS),
+            timing=timing,
         )
     finally:
         if background is not None:
