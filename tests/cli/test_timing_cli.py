@@ -95,3 +95,32 @@ def test_not_a_log_is_exit_2(tmp_path: Path, capsys: pytest.CaptureFixture[str])
     bogus.write_bytes(b"not mcap")
     code, _, err = run(["timing", str(bogus)], capsys)
     assert code == 2 and err.startswith("error: ") and len(err.strip().splitlines()) == 1
+
+
+def test_verify_timing_adds_the_verdicts_to_the_audit(
+    relay_log: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    code, out, _ = run(["verify", str(relay_log), "--timing"], capsys)
+    assert code == 0 and "all invariants hold" in out and "no bound exceeded" in out
+    code, out, _ = run(["verify", str(relay_log), "--timing", "--json"], capsys)
+    obj = json.loads(out)
+    assert code == 0 and obj["ok"] and obj["logs"][0]["timing"]["ok"]
+    assert {p["name"] for p in obj["logs"][0]["timing"]["processes"]} == {
+        "PARENT",
+        "LOCAL",
+        "REMOTE",
+    }
+    # without --timing the audit has no timing part
+    code, out, _ = run(["verify", str(relay_log), "--json"], capsys)
+    assert "timing" not in json.loads(out)["logs"][0]
+
+
+def test_verify_timing_fails_on_a_missed_deadline_in_the_logs_scenario(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    timed = scenario(tmp_path, "[timing.PARENT]\ndeadline_us = 100\n")
+    log = tmp_path / "timed.mcap"
+    assert run(["record", str(timed), "-o", str(log), "--quiet"], capsys)[0] == 0
+    code, out, _ = run(["verify", str(log), "--timing"], capsys)
+    assert code == 1 and "all invariants hold" in out and "MISSED" in out
+    assert run(["timing", str(log)], capsys)[0] == 1  # the log's own scenario

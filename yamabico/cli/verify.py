@@ -18,6 +18,8 @@ from rich.markup import escape
 from rich.progress import BarColumn, Progress, TaskID, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
+from yamabico.cli.timing import render as render_timing
+from yamabico.timing import timing_log
 from yamabico.trace.reader import open_log
 from yamabico.verify import Report, build_graph, to_json_obj, to_junit, verify_log, write_graph
 from yamabico.verify.graph import check_suffix
@@ -80,6 +82,12 @@ def _render(report: Report, console: Console) -> None:
 )
 @click.option("--only", metavar="ID,...", help="Report only these invariant ids.")
 @click.option("--quiet", is_flag=True, help="No progress bar.")
+@click.option(
+    "--timing",
+    "with_timing",
+    is_flag=True,
+    help="Also judge response times against their bounds (yamabico timing, docs/timing.md).",
+)
 @click.pass_context
 def verify_cmd(
     ctx: click.Context,
@@ -89,6 +97,7 @@ def verify_cmd(
     window_ms: int,
     only: str | None,
     quiet: bool,
+    with_timing: bool = False,
 ) -> None:
     """Audit each LOG against the paper's rules (the 15 invariants of docs/invariants.md).
 
@@ -97,6 +106,7 @@ def verify_cmd(
       yamabico verify logs/corridor-s0.mcap
       yamabico verify logs/*.mcap --json --junit audit.xml
       yamabico verify run.mcap --only priority-dispatch,buffers-freed
+      yamabico verify run.mcap --timing
     """
     selected = parse_only(only.split(",")) if only is not None else None
     err = Console(stderr=True)
@@ -126,14 +136,22 @@ def verify_cmd(
             junit.write_bytes(to_junit(reports))
         except OSError as exc:
             raise click.ClickException(f"cannot write {junit}: {exc.strerror}") from None
+    timings = [timing_log(path) for path in logs] if with_timing else []
     if as_json:
-        click.echo(json.dumps(to_json_obj(reports)))
+        obj = to_json_obj(reports)
+        if with_timing:
+            obj["ok"] = obj["ok"] and all(t.ok for t in timings)
+            for entry, t in zip(obj["logs"], timings, strict=True):
+                entry["timing"] = t.to_json_obj()
+        click.echo(json.dumps(obj))
     else:
         console = Console(highlight=False)
-        for report in reports:
+        for i, report in enumerate(reports):
             _render(report, console)
+            if with_timing:
+                render_timing(timings[i], console)
     sys.stdout.flush()
-    if not all(r.ok for r in reports):
+    if not all(r.ok for r in reports) or not all(t.ok for t in timings):
         ctx.exit(1)
 
 
