@@ -12,6 +12,7 @@ from __future__ import annotations
 
 from tests.timing.helpers import UNIT_US, job_cost, run_set
 from yamabico.kernel import CostModel
+from yamabico.timing import Declared, TimingSpec, timing
 from yamabico.timing.report import MISSED, OK, UNSCHEDULABLE, VIOLATION
 from yamabico.trace.events import MsgDeliver, State
 
@@ -147,3 +148,16 @@ def test_observed_models_are_marked_and_not_guarantees() -> None:
         assert p.model == "observed" and p.why == "observed, not a guarantee"
         assert p.resp_max_us is not None and p.bound_us is not None
         assert p.resp_max_us <= p.bound_us
+
+
+def test_releases_faster_than_declared_are_a_violation_at_the_delivery() -> None:
+    """T1 is released every 7 ms; declared every 10 ms, the log contradicts the model."""
+    run = run_set(BURNS_WELLINGS, until_units=60)
+    wrong = TimingSpec(
+        {"T1": Declared(wcet_us=3 * UNIT_US + 3, min_interarrival_us=10 * UNIT_US)},
+        switch_us={"cpu": 0},
+    )
+    t1 = next(p for p in timing(run.events, wrong).processes if p.name == "T1")
+    assert t1.verdict == VIOLATION and "its arrivals allow" in t1.why
+    second = next(e for e in run.events if isinstance(e, MsgDeliver) and e.pid == 1)
+    assert t1.verdict_seq == second.seq  # boot at 0, the first alarm 7 ms later

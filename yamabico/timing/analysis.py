@@ -17,7 +17,12 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Final
 
-from response_time_analysis.model import MinimumSeparationVector, Periodic, PeriodicWithJitter
+from response_time_analysis.model import (
+    MinimumSeparationVector,
+    Periodic,
+    PeriodicWithJitter,
+    Sporadic,
+)
 
 from yamabico.timing.chains import ChainTiming
 from yamabico.timing.declared import SWITCH_US, Declared, TimingSpec
@@ -280,6 +285,7 @@ def _per_message(p: ProcTiming, m: TaskModel, bound: int, busy: int) -> list[tup
         problems.append(
             (f"a job still open after {p.open_age} us > busy window {busy} us", p.open_seq)
         )
+    problems.extend(_arrivals(p, m))
     unit = p.exec_unit_max
     if unit is not None and unit > m.wcet_us:
         problems.append(
@@ -287,6 +293,21 @@ def _per_message(p: ProcTiming, m: TaskModel, bound: int, busy: int) -> list[tup
              p.exec_unit_seq)
         )  # fmt: skip
     return problems
+
+
+def _arrivals(p: ProcTiming, m: TaskModel) -> list[tuple[str, int]]:
+    """Messages that came more often than the declared arrivals allow."""
+    a = m.arrival
+    if isinstance(a, MinimumSeparationVector):
+        return []
+    period = a.mit if isinstance(a, Sporadic) else a.period
+    jitter = a.jitter if isinstance(a, PeriodicWithJitter) else 0
+    for k, seen in enumerate(p.msg_dmin.vector()):
+        allowed = (k + 1) * period - jitter
+        if seen < allowed:
+            text = f"{k + 2} messages came within {seen} us < {allowed} us its arrivals allow"
+            return [(text, p.msg_dmin.where[k])]
+    return []
 
 
 def _deadline(r: ProcessResult, p: ProcTiming) -> None:

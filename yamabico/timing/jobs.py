@@ -85,6 +85,7 @@ class ProcTiming:
         "job_merged",
         "jobs",
         "merged",
+        "msg_dmin",
         "name",
         "open_age",
         "open_seq",
@@ -146,7 +147,8 @@ class ProcTiming:
         self.exec_unit_max: int | None = None  # execution per message processed [us]
         self.exec_unit_seq = 0
         self.preemptions_max = 0
-        self.dmin = Dmin(DMIN_DEPTH)
+        self.dmin = Dmin(DMIN_DEPTH)  # of job releases
+        self.msg_dmin = Dmin(DMIN_DEPTH)  # of every delivery (and the boot activation)
         self.rcs_prev: int | None = None  # release time of the last RCS-released job
         self.rcs_gaps = 0
         self.rcs_gaps_total = 0
@@ -288,6 +290,7 @@ class JobDeriver:
                             chains.ended(ev.pu, ev.pid, ev.t)
                 elif ev.from_ is None:
                     p.release(ev.t, ev.seq, False)  # the boot activation
+                    p.msg_dmin.add(ev.t, ev.seq)
                     if chains is not None:
                         chains.released(ev.pu, ev.pid, ev.t, ev.seq)
             elif isinstance(ev, MsgDeliver):
@@ -298,6 +301,7 @@ class JobDeriver:
                 rcs = ev.msg in rcs_msgs
                 if rcs:
                     rcs_msgs.discard(ev.msg)
+                p.msg_dmin.add(ev.t, ev.seq)
                 if p.in_job:
                     p.merged += 1
                     p.job_merged += 1

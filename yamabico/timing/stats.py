@@ -52,15 +52,16 @@ class Dmin:
     between three, ...): the arrival model ``MinimumSeparationVector`` of pyRTA.
     """
 
-    __slots__ = ("dmin", "last", "n")
+    __slots__ = ("dmin", "last", "n", "where")
 
     def __init__(self, depth: int = 8) -> None:
         self.dmin: list[int | None] = [None] * depth
+        self.where = [0] * depth  # the seq of the release that closed each least window
         self.last: deque[int] = deque(maxlen=depth)
         self.n = 0
 
-    def add(self, t_us: int) -> None:
-        """Count one release at ``t_us`` (non-decreasing)."""
+    def add(self, t_us: int, seq: int = 0) -> None:
+        """Count one release at ``t_us`` (non-decreasing), event ``seq``."""
         self.n += 1
         dmin = self.dmin
         for k, earlier in enumerate(reversed(self.last)):
@@ -68,6 +69,7 @@ class Dmin:
             cur = dmin[k]
             if cur is None or gap < cur:
                 dmin[k] = gap
+                self.where[k] = seq
         self.last.append(t_us)
 
     def vector(self) -> list[int]:
