@@ -88,7 +88,7 @@ def arrival_text(a: Arrival) -> str:
     if isinstance(a, Periodic):
         return f"periodic {a.period} us"
     if isinstance(a, MinimumSeparationVector):
-        return f"dmin {a.dmin[0]} us (+{len(a.dmin) - 1})"
+        return f"dmin {a.dmin[0]:,} us"
     return f"sporadic {a.mit} us"
 
 

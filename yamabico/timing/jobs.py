@@ -70,6 +70,7 @@ class ProcTiming:
     """What the trace shows of one process's jobs (counters only)."""
 
     __slots__ = (
+        "alarm_due",
         "alarms",
         "busy_max",
         "busy_seq",
@@ -121,12 +122,13 @@ class ProcTiming:
         self.jobs = 0
         self.merged = 0
         self.alarms = 0  # alarm SVCs that succeeded: the process asks RCS for a cycle time
+        self.alarm_due: dict[int, int] = {}  # when its pending alarms fire [us] -> how many
         self.faulted = False
         # Invariant: in_job is False exactly while the process waits with an empty queue.
         self.in_job = False
         self.release_t = 0
         self.release_seq = 0
-        self.release_rcs = False  # the open job was released by RCS (an alarm, a job command)
+        self.release_rcs = False  # the open job was released by one of its own alarms
         self.run_since: int | None = None
         self.run_us = 0
         self.dispatches = 0
@@ -149,7 +151,7 @@ class ProcTiming:
         self.preemptions_max = 0
         self.dmin = Dmin(DMIN_DEPTH)  # of job releases
         self.msg_dmin = Dmin(DMIN_DEPTH)  # of every delivery (and the boot activation)
-        self.rcs_prev: int | None = None  # release time of the last RCS-released job
+        self.rcs_prev: int | None = None  # release time of the last alarm-released job
         self.rcs_gaps = 0
         self.rcs_gaps_total = 0
         self.rcs_gap_min: int | None = None
@@ -225,7 +227,7 @@ class ProcTiming:
 
     @property
     def period(self) -> tuple[int, int, int] | None:
-        """(mean, min, max) separation of RCS-released jobs [us], for an alarm-driven process."""
+        """(mean, min, max) separation of jobs released by its own alarms [us]."""
         if not self.alarms or not self.rcs_gaps:
             return None
         assert self.rcs_gap_min is not None and self.rcs_gap_max is not None
@@ -245,7 +247,7 @@ class JobDeriver:
         self.on_job = on_job
         self.chains = chains
         self.procs: dict[str, dict[int, ProcTiming]] = {}
-        self.rcs_msgs: set[int] = set()  # RCS messages (alarms, job commands) not yet delivered
+        self.rcs_msgs: set[int] = set()  # alarm messages not yet delivered
         self.events = 0
         self.t_end: int | None = None
         self.complete = False
@@ -313,7 +315,19 @@ class JobDeriver:
                     chains.delivered(ev.msg, ev.t)
             elif isinstance(ev, MsgSend):
                 if ev.src_pid == 0:
-                    rcs_msgs.add(ev.msg)
+                    # an RCS message: one of the receiver's alarms if it is due now (else
+                    # a job command or a device's interrupt)
+                    try:
+                        due = procs[ev.dst_pu][ev.dst_pid].alarm_due
+                    except KeyError:
+                        due = {}
+                    left = due.get(ev.t)
+                    if left:
+                        rcs_msgs.add(ev.msg)
+                        if left == 1:
+                            del due[ev.t]
+                        else:
+                            due[ev.t] = left - 1
                 elif chains is not None:
                     chains.sent(ev.msg, (ev.src_pu, ev.src_pid), (ev.dst_pu, ev.dst_pid), ev.t)
             elif isinstance(ev, MsgReceive):
@@ -321,7 +335,12 @@ class JobDeriver:
                     chains.received(ev.msg, ev.pu, ev.pid)
             elif isinstance(ev, Svc):
                 if ev.svc == "alarm" and ev.status == "ok":
-                    self.proc(ev.pu, ev.pid).alarms += 1
+                    p = self.proc(ev.pu, ev.pid)
+                    p.alarms += 1
+                    us = ev.args.get("us")
+                    if isinstance(us, int):
+                        at = ev.t + us
+                        p.alarm_due[at] = p.alarm_due.get(at, 0) + 1
             elif isinstance(ev, Proc):
                 p = self.proc(ev.pu, ev.pid)
                 p.name = ev.name
