@@ -42,12 +42,12 @@ def render(report: TimingReport, console: Console) -> None:
         ("process", "left"),
         ("prio", "right"),
         ("jobs", "right"),
-        ("WCET max/p99 [us]", "right"),
+        ("WCET", "right"),
         ("arrivals", "left"),
-        ("model", "left"),
-        ("bound R [us]", "right"),
-        ("resp max/p99 [us]", "right"),
-        ("slack [us]", "right"),
+        ("bound R", "right"),
+        ("resp max", "right"),
+        ("p99", "right"),
+        ("slack", "right"),
         ("verdict", "left"),
     ):
         table.add_column(col, justify=justify)  # type: ignore[arg-type]
@@ -57,15 +57,16 @@ def render(report: TimingReport, console: Console) -> None:
         verdict = _colour(p.verdict)
         if p.verdict_seq is not None:
             verdict += f" seq {p.verdict_seq}"
+        bound = _us(p.bound_us) + ("*" if p.model == "observed" and p.bound_us is not None else "")
         table.add_row(
             escape(f"{p.pu}/{p.name}"),
             str(p.priority),
             f"{p.jobs:,}",
-            f"{_us(p.exec_max_us)}/{_us(p.exec_p99_us)}",
+            _us(p.wcet_us if p.wcet_us is not None else p.exec_max_us),
             escape(p.arrival or "-"),
-            p.model or "-",
-            _us(p.bound_us),
-            f"{_us(p.resp_max_us)}/{_us(p.resp_p99_us)}",
+            bound,
+            _us(p.resp_max_us),
+            _us(p.resp_p99_us),
             _us(p.slack_us),
             verdict,
         )
@@ -80,8 +81,9 @@ def render(report: TimingReport, console: Console) -> None:
                 f"{mean:,} us (min {lo:,}, max {hi:,})"
             )
     console.print(table)
+    console.print("  times in us; WCET, arrivals (T period, J jitter, dmin least gap) as analysed")
     if observed:
-        console.print(f"  models from the log ({OBSERVED_NOTE}): {escape(', '.join(observed))}")
+        console.print(f"  * models from the log ({OBSERVED_NOTE}): {escape(', '.join(observed))}")
     for line in notes:
         console.print(line)
     declared = [p for p in report.processes if p.deadline_us is not None]

@@ -82,14 +82,14 @@ def build_model(
 
 
 def arrival_text(a: Arrival) -> str:
-    """A short name of an arrival model."""
+    """A short name of an arrival model [us]."""
     if isinstance(a, PeriodicWithJitter):
-        return f"periodic {a.period} us, jitter {a.jitter} us"
+        return f"T {a.period:,} J {a.jitter:,}"
     if isinstance(a, Periodic):
-        return f"periodic {a.period} us"
+        return f"T {a.period:,}"
     if isinstance(a, MinimumSeparationVector):
-        return f"dmin {a.dmin[0]:,} us"
-    return f"sporadic {a.mit} us"
+        return f"dmin {a.dmin[0]:,}"
+    return f"T >= {a.mit:,}"
 
 
 def bounds(
