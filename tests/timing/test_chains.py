@@ -90,7 +90,7 @@ def test_the_holistic_analysis_propagates_jitter_to_a_fixed_point() -> None:
     report = analyse(link_us=1_000)
     assert report.iterations >= 2
     by = {p.name: p for p in report.processes}
-    assert by["MID"].model == "declared" and "jitter" in by["MID"].arrival
+    assert by["MID"].model == "declared" and " J " in by["MID"].arrival
     assert by["DST"].bound_us is not None and by["MID"].bound_us is not None
     src_r = by["SRC"].bound_us
     assert src_r is not None

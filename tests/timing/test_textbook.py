@@ -159,5 +159,5 @@ def test_releases_faster_than_declared_are_a_violation_at_the_delivery() -> None
     )
     t1 = next(p for p in timing(run.events, wrong).processes if p.name == "T1")
     assert t1.verdict == VIOLATION and "its arrivals allow" in t1.why
-    second = next(e for e in run.events if isinstance(e, MsgDeliver) and e.pid == 1)
-    assert t1.verdict_seq == second.seq  # boot at 0, the first alarm 7 ms later
+    alarms = [e for e in run.events if isinstance(e, MsgDeliver) and e.pid == 1]
+    assert t1.verdict_seq == alarms[1].seq  # the second alarm, 7 ms after the first

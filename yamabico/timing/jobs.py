@@ -150,7 +150,8 @@ class ProcTiming:
         self.exec_unit_seq = 0
         self.preemptions_max = 0
         self.dmin = Dmin(DMIN_DEPTH)  # of job releases
-        self.msg_dmin = Dmin(DMIN_DEPTH)  # of every delivery (and the boot activation)
+        # of every delivery: what declared arrivals (which count messages) are checked on
+        self.msg_dmin = Dmin(DMIN_DEPTH)
         self.rcs_prev: int | None = None  # release time of the last alarm-released job
         self.rcs_gaps = 0
         self.rcs_gaps_total = 0
@@ -292,7 +293,6 @@ class JobDeriver:
                             chains.ended(ev.pu, ev.pid, ev.t)
                 elif ev.from_ is None:
                     p.release(ev.t, ev.seq, False)  # the boot activation
-                    p.msg_dmin.add(ev.t, ev.seq)
                     if chains is not None:
                         chains.released(ev.pu, ev.pid, ev.t, ev.seq)
             elif isinstance(ev, MsgDeliver):
