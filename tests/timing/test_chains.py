@@ -112,3 +112,20 @@ def test_a_chain_deadline_is_judged() -> None:
     assert analyse(link_us=1_000, deadline_us=60_000).chains[0].deadline_verdict == "met"
     missed = analyse(link_us=1_000, deadline_us=1_000)
     assert missed.chains[0].deadline_verdict == "MISSED" and not missed.ok
+
+
+def test_a_chain_slower_than_its_bound_is_a_violation() -> None:
+    """Every stage declared with a WCET far below what it runs: the end-to-end bound is
+    too short for what the log shows."""
+    spec = TimingSpec(
+        {
+            "SRC": Declared(wcet_us=10, period_us=PERIOD_US),
+            "MID": Declared(wcet_us=10),
+            "DST": Declared(wcet_us=10),
+            "NOISE": Declared(wcet_us=10, min_interarrival_us=7_000),
+        },
+        (ChainSpec(("SRC", "MID", "DST"), link_us=1_000),),
+    )
+    (chain,) = timing(EVENTS, spec).chains
+    assert chain.verdict == VIOLATION and "an instance took" in chain.why
+    assert analyse(link_us=1_000).chains[0].verdict == OK  # the honest WCETs

@@ -96,8 +96,10 @@ def bounds(
     procs: Sequence[ProcTiming],
     models: dict[str, TaskModel | None],
     switch_us: dict[str, int],
+    blind: dict[str, str] | None = None,
 ) -> dict[str, Bound]:
-    """Every process's bounds; a process below one without a model has none."""
+    """Every process's bounds; a process below one without a model has none (and
+    ``blind`` says why)."""
     out: dict[str, Bound] = {}
     by_pu: dict[str, list[ProcTiming]] = {}
     for p in procs:
@@ -107,8 +109,11 @@ def bounds(
         found = analyse_pu(have, switch_us.get(pu, SWITCH_US)) if have else {}
         for p in members:
             m = models[p.label]
-            blind = [q for q in members if models[q.label] is None and q.priority >= p.priority]
-            out[p.label] = None if m is None or blind else found.get(m.name)
+            above = [q for q in members if models[q.label] is None and q.priority >= p.priority]
+            out[p.label] = None if m is None or above else found.get(m.name)
+            if m is not None and above and blind is not None:
+                names = ", ".join(q.name for q in above)
+                blind[p.label] = f"no model for {names} of higher or equal priority on its PU"
     return out
 
 
@@ -129,7 +134,8 @@ def judge(
     base = dict(models)
     switch = dict(spec.switch_us)
     jitter: dict[str, int] = {}
-    found = bounds(procs, models, switch)
+    blind: dict[str, str] = {}
+    found = bounds(procs, models, switch, blind)
     iterations = 1
     while chains and iterations < MAX_ITERATIONS:
         new = _propagate(chains, base, found, label_of)
@@ -142,7 +148,10 @@ def judge(
                 models[label] = with_jitter(m, j)
         found = bounds(procs, models, switch)
         iterations += 1
-    results = [_process_result(p, models[p.label], why[p.label], found[p.label]) for p in procs]
+    results = [
+        _process_result(p, models[p.label], why[p.label] or blind.get(p.label, ""), found[p.label])
+        for p in procs
+    ]
     chain_results = [_chain_result(c, found, base, label_of) for c in chains]
     return results, chain_results, iterations
 

@@ -1,0 +1,85 @@
+"""Each verdict of the analysis, failing on a planted fault and passing once repaired."""
+
+from __future__ import annotations
+
+from collections.abc import Generator
+from typing import Any
+
+from tests.timing.helpers import periodic, run_set
+from yamabico.kernel import SVC, Alarm, Compute, Context, Machine, Wait
+from yamabico.timing import Declared, TimingSpec, timing
+from yamabico.timing.report import NO_MODEL, OK, VIOLATION, TimingReport
+from yamabico.trace import ListSink
+from yamabico.trace.events import Event
+
+
+def ticking(ctx: Context) -> Generator[SVC, Any, None]:
+    """Every 10 ms: compute ``us`` (one job of ``stuck_us`` at job ``stuck_at``)."""
+    n = 0
+    while True:
+        yield Alarm(10_000 - 80, b"\x00")
+        yield Compute(ctx.params["stuck_us"] if n == ctx.params.get("stuck_at") else 1_000)
+        n += 1
+        yield Wait()
+
+
+def idle(ctx: Context) -> Generator[SVC, Any, None]:
+    """Only ever waits: released once, at boot."""
+    while True:
+        yield Wait()
+
+
+def record(stuck_at: int | None, stuck_us: int = 1_000, until_us: int = 100_000) -> list[Event]:
+    sink = ListSink()
+    m = Machine(seed=0, sink=sink)
+    m.add_pu("cpu")
+    m.add_process("cpu", 1, "TICK", ticking, priority=5,
+                  params={"stuck_at": stuck_at, "stuck_us": stuck_us})  # fmt: skip
+    m.run(until_us=until_us)
+    return sink.events
+
+
+def judge(events: list[Event], **declared: Declared) -> TimingReport:
+    return timing(events, TimingSpec(declared))
+
+
+TICK = Declared(wcet_us=1_160, min_interarrival_us=10_000)
+
+
+def test_a_job_still_open_past_its_bound_is_a_violation() -> None:
+    stuck = judge(record(stuck_at=5, stuck_us=10**8), TICK=TICK).processes[0]
+    assert stuck.open_age_us is not None and stuck.verdict == VIOLATION
+    assert "still open" in stuck.why and stuck.verdict_seq is not None
+    assert judge(record(stuck_at=None), TICK=TICK).processes[0].verdict == OK
+
+
+def test_a_busy_period_longer_than_the_busy_window_is_a_violation() -> None:
+    """(2, 5), (4, 7) ms: T2's response exceeds its period, its later jobs merge
+    messages; declared honestly they stay within the busy window L."""
+    run = run_set([(2, 5), (4, 7)], until_units=70)
+    t2 = run.proc("T2")
+    assert t2.merged > 0 and t2.verdict == OK
+    low = {
+        "T1": Declared(wcet_us=2_003, min_interarrival_us=5_000),
+        "T2": Declared(wcet_us=3_000, min_interarrival_us=7_000),
+    }
+    t2 = next(p for p in timing(run.events, TimingSpec(low, switch_us={"cpu": 0})).processes
+              if p.name == "T2")  # fmt: skip
+    assert t2.verdict == VIOLATION and "several messages" in t2.why
+
+
+def test_a_process_below_one_without_a_model_has_none() -> None:
+    sink = ListSink()
+    m = Machine(seed=0, sink=sink)
+    m.add_pu("cpu")
+    params = {"period_us": 10_000, "compute_us": 1_000, "lead": 80}
+    m.add_process("cpu", 1, "HIGH", idle, priority=9)
+    m.add_process("cpu", 2, "LOW", periodic, priority=1, params=params)
+    m.run(until_us=100_000)
+    by = {p.name: p for p in timing(sink.events).processes}
+    assert by["HIGH"].verdict == NO_MODEL  # released only at boot
+    assert by["LOW"].verdict == NO_MODEL and by["LOW"].bound_us is None
+    # repaired: HIGH declared, LOW gets its bound
+    declared = {"HIGH": Declared(wcet_us=100, min_interarrival_us=10_000)}
+    by = {p.name: p for p in timing(sink.events, TimingSpec(declared)).processes}
+    assert by["LOW"].verdict == OK and by["LOW"].bound_us is not None
