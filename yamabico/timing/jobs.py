@@ -23,7 +23,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
-from typing import Final
+from typing import Any, Final
 
 from yamabico.timing.chains import ChainTracker
 from yamabico.timing.stats import Dmin, Top
@@ -270,9 +270,12 @@ class JobDeriver:
         on_job = self.on_job
         chains = self.chains
         n = 0
-        for ev in events:
+        # (type identity, not isinstance: this loop runs for every event of the log)
+        stream: Iterable[Any] = events
+        for ev in stream:
             n += 1
-            if isinstance(ev, State):
+            cls = type(ev)
+            if cls is State:
                 try:
                     p = procs[ev.pu][ev.pid]
                 except KeyError:
@@ -295,7 +298,7 @@ class JobDeriver:
                     p.release(ev.t, ev.seq, False)  # the boot activation
                     if chains is not None:
                         chains.released(ev.pu, ev.pid, ev.t, ev.seq)
-            elif isinstance(ev, MsgDeliver):
+            elif cls is MsgDeliver:
                 try:
                     p = procs[ev.pu][ev.pid]
                 except KeyError:
@@ -313,7 +316,7 @@ class JobDeriver:
                         chains.released(ev.pu, ev.pid, ev.t, ev.seq)
                 if chains is not None:
                     chains.delivered(ev.msg, ev.t)
-            elif isinstance(ev, MsgSend):
+            elif cls is MsgSend:
                 if ev.src_pid == 0:
                     # an RCS message: one of the receiver's alarms if it is due now (else
                     # a job command or a device's interrupt)
@@ -330,10 +333,10 @@ class JobDeriver:
                             due[ev.t] = left - 1
                 elif chains is not None:
                     chains.sent(ev.msg, (ev.src_pu, ev.src_pid), (ev.dst_pu, ev.dst_pid), ev.t)
-            elif isinstance(ev, MsgReceive):
+            elif cls is MsgReceive:
                 if chains is not None:
                     chains.received(ev.msg, ev.pu, ev.pid)
-            elif isinstance(ev, Svc):
+            elif cls is Svc:
                 if ev.svc == "alarm" and ev.status == "ok":
                     p = self.proc(ev.pu, ev.pid)
                     p.alarms += 1
@@ -341,17 +344,17 @@ class JobDeriver:
                     if isinstance(us, int):
                         at = ev.t + us
                         p.alarm_due[at] = p.alarm_due.get(at, 0) + 1
-            elif isinstance(ev, Proc):
+            elif cls is Proc:
                 p = self.proc(ev.pu, ev.pid)
                 p.name = ev.name
                 p.priority = ev.priority
                 if chains is not None:
                     chains.named(ev.pu, ev.pid, ev.name)
-            elif isinstance(ev, Fault):
+            elif cls is Fault:
                 p = self.proc(ev.pu, ev.pid)
                 p.faulted = True
                 p.in_job = False  # the job never ends: it is not counted
-            elif isinstance(ev, RunEnd):
+            elif cls is RunEnd:
                 self.t_end = ev.t
                 self.complete = True
                 self._close(ev.t, ev.seq)

@@ -13,6 +13,7 @@ import math
 from collections import deque
 
 P99 = 0.99
+_UNSEEN = 1 << 62  # a window not seen yet [us]: longer than any run
 
 
 class Top:
@@ -55,7 +56,7 @@ class Dmin:
     __slots__ = ("dmin", "last", "n", "where")
 
     def __init__(self, depth: int = 8) -> None:
-        self.dmin: list[int | None] = [None] * depth
+        self.dmin = [_UNSEEN] * depth
         self.where = [0] * depth  # the seq of the release that closed each least window
         self.last: deque[int] = deque(maxlen=depth)
         self.n = 0
@@ -66,8 +67,7 @@ class Dmin:
         dmin = self.dmin
         for k, earlier in enumerate(reversed(self.last)):
             gap = t_us - earlier
-            cur = dmin[k]
-            if cur is None or gap < cur:
+            if gap < dmin[k]:
                 dmin[k] = gap
                 self.where[k] = seq
         self.last.append(t_us)
@@ -76,7 +76,7 @@ class Dmin:
         """The observed part of the vector (windows that were seen at least once)."""
         out: list[int] = []
         for v in self.dmin:
-            if v is None:
+            if v == _UNSEEN:
                 break
             out.append(v)
         return out
