@@ -9,7 +9,7 @@ from yamabico.kernel import SVC, Alarm, Compute, Context, Machine, Send, Wait
 from yamabico.timing import ChainSpec, Declared, TimingReport, TimingSpec, timing
 from yamabico.timing.report import OK, VIOLATION
 from yamabico.trace import ListSink
-from yamabico.trace.events import Event
+from yamabico.trace.events import Event, MsgDeliver
 
 PERIOD_US = 20_000
 
@@ -100,7 +100,9 @@ def test_the_holistic_analysis_propagates_jitter_to_a_fixed_point() -> None:
 
 def test_a_link_bound_below_the_real_hop_is_a_chain_violation() -> None:
     (chain,) = analyse(link_us=50).chains
-    assert chain.verdict == VIOLATION and chain.lat_max_seq is not None
+    assert chain.verdict == VIOLATION and "hop 1 took 700 us > link_us 50 us" in chain.why
+    deliver = next(e for e in EVENTS if isinstance(e, MsgDeliver) and e.pu == "b" and e.pid == 1)
+    assert chain.verdict_seq == deliver.seq  # every hop takes 700 us: the first is the worst
 
 
 def test_an_undeclared_hop_uses_the_log_and_says_so() -> None:

@@ -368,14 +368,17 @@ def _chain_result(
         else:
             r.bound_us = sum(x for x in rs if x is not None) + sum(h for h, _ in hops if h)
             over = [
-                f"hop {i + 1} took {seen} us > link_us {h} us"
+                (f"hop {i + 1} took {seen} us > link_us {h} us", c.hop_seq[i])
                 for i, ((h, obs), seen) in enumerate(zip(hops, c.hop_max, strict=True))
                 if not obs and h is not None and seen is not None and seen > h
             ]
             if c.lat_max is not None and c.lat_max > r.bound_us:
-                over.insert(0, f"an instance took {c.lat_max} us > bound {r.bound_us} us")
+                text = f"an instance took {c.lat_max} us > bound {r.bound_us} us"
+                over.insert(0, (text, c.lat_max_seq))
             if over:
-                r.verdict, r.why = VIOLATION, "; ".join(over)
+                r.verdict = VIOLATION
+                r.why = "; ".join(text for text, _ in over)
+                r.verdict_seq = over[0][1]
             elif observed:
                 r.why = OBSERVED_NOTE
     if r.deadline_us is not None:

@@ -30,14 +30,18 @@ class ChainTiming:
     lat_max_seq: int = 0  # the release seq of the worst instance's first job
     lat_top: Top = field(default_factory=Top)
     hop_max: list[int | None] = field(default_factory=list)  # send -> delivery, per hop [us]
+    hop_seq: list[int] = field(default_factory=list)  # the delivery of each worst hop
 
 
 class ChainTracker:
     """Told of releases, sends, deliveries, receives and job ends by the job deriver."""
 
     def __init__(self, specs: Sequence[ChainSpec]) -> None:
-        self.chains = [ChainTiming(s, [None] * len(s.path), hop_max=[None] * (len(s.path) - 1))
-                       for s in specs]  # fmt: skip
+        self.chains = [
+            ChainTiming(s, [None] * len(s.path), hop_max=[None] * (len(s.path) - 1),
+                        hop_seq=[0] * (len(s.path) - 1))
+            for s in specs
+        ]  # fmt: skip
         # (pu, pid) -> [(chain index, position)]
         self.where: dict[tuple[str, int], list[tuple[int, int]]] = {}
         # (pu, pid, chain) -> origin (release t, release seq) of the instance its job carries
@@ -69,17 +73,18 @@ class ChainTracker:
                 if o is not None:
                     self.flying[msg] = (ci, pos + 1, o, t)
 
-    def delivered(self, msg: int, t: int) -> None:
+    def delivered(self, msg: int, t: int, seq: int) -> None:
         """``msg`` is queued for its receiver: time the hop."""
         f = self.flying.pop(msg, None)
         if f is None:
             return
         ci, pos, o, t_send = f
-        hops = self.chains[ci].hop_max
+        c = self.chains[ci]
         hop = t - t_send
-        cur = hops[pos - 1]
+        cur = c.hop_max[pos - 1]
         if cur is None or hop > cur:
-            hops[pos - 1] = hop
+            c.hop_max[pos - 1] = hop
+            c.hop_seq[pos - 1] = seq
         self.arrived[msg] = (ci, pos, o)
 
     def received(self, msg: int, pu: str, pid: int) -> None:

@@ -315,7 +315,7 @@ class JobDeriver:
                     if chains is not None:
                         chains.released(ev.pu, ev.pid, ev.t, ev.seq)
                 if chains is not None:
-                    chains.delivered(ev.msg, ev.t)
+                    chains.delivered(ev.msg, ev.t, ev.seq)
             elif cls is MsgSend:
                 if ev.src_pid == 0:
                     # an RCS message: one of the receiver's alarms if it is due now (else

@@ -63,6 +63,7 @@ class ChainResult:
     bound_us: int | None
     verdict: str
     why: str = ""
+    verdict_seq: int | None = None
     deadline_us: int | None = None
     deadline_verdict: str | None = None
 
@@ -90,7 +91,7 @@ class TimingReport:
                 out.append(f"{p.pu}/{p.name}: missed its deadline (seq {p.deadline_seq})")
         for c in self.chains:
             if c.verdict == VIOLATION:
-                out.append(f"{'->'.join(c.path)}: {c.why} (seq {c.lat_max_seq})")
+                out.append(f"{'->'.join(c.path)}: {c.why} (seq {c.verdict_seq})")
             if c.deadline_verdict == MISSED:
                 out.append(f"{'->'.join(c.path)}: missed its deadline (seq {c.lat_max_seq})")
         return out
