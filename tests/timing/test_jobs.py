@@ -144,3 +144,23 @@ def test_a_process_released_once_has_no_model() -> None:
     assert once_row.verdict == NO_MODEL and "too few" in once_row.why
     sink_row = next(p for p in report.processes if p.name == "SINK")
     assert sink_row.jobs == 2 and sink_row.verdict != NO_MODEL
+
+
+def test_a_log_cut_short_keeps_its_open_jobs_as_old_as_its_last_event() -> None:
+    def endless(ctx: Context) -> Generator[SVC, Any, None]:
+        yield Wait()
+        yield Compute(10**9)
+
+    def build(m: Machine) -> None:
+        m.add_process("cpu", 1, "LONG", endless, priority=1)
+        m.add_process("cpu", 2, "TICK", worker, priority=9, params={"us": 100})
+        for t in range(10_000, 50_000, 10_000):
+            m.job(t, ("cpu", 2), b"\x00")
+        m.job(1_000, ("cpu", 1), b"\x00")
+
+    events, _, _ = run(build, 60_000)
+    cut = events[:-1]  # no run_end
+    report = timing(cut)
+    assert not report.complete and report.problem is not None
+    long_row = next(p for p in report.processes if p.name == "LONG")
+    assert long_row.open_age_us == cut[-1].t - 1_000

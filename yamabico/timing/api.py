@@ -23,6 +23,7 @@ def deriver_for(spec: TimingSpec, on_job: Callable[[Job], None] | None = None) -
 def report_of(d: JobDeriver, spec: TimingSpec, *, path: str = "", problem: str | None = None
               ) -> TimingReport:  # fmt: skip
     """Judge what ``d`` has seen against ``spec``."""
+    d.finish()
     names = {p.name for p in d.processes()}
     for name in [*spec.processes, *(n for c in spec.chains for n in c.path)]:
         if name not in names:

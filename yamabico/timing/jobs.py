@@ -252,6 +252,7 @@ class JobDeriver:
         self.events = 0
         self.t_end: int | None = None
         self.complete = False
+        self.last: tuple[int, int] | None = None  # (t, seq) of the last event fed
 
     def proc(self, pu: str, pid: int) -> ProcTiming:
         """The record of ``pu``/``pid``, made on first sight (a log without its ``proc``)."""
@@ -359,6 +360,8 @@ class JobDeriver:
                 self.complete = True
                 self._close(ev.t, ev.seq)
         self.events += n
+        if n:
+            self.last = (ev.t, ev.seq)
 
     def _close(self, t: int, seq: int) -> None:
         for on_pu in self.procs.values():
@@ -366,6 +369,11 @@ class JobDeriver:
                 if p.in_job:
                     p.open_age = t - p.release_t
                     p.open_seq = p.release_seq
+
+    def finish(self) -> None:
+        """The log is over: a log cut short leaves its open jobs as old as its last event."""
+        if not self.complete and self.last is not None:
+            self._close(*self.last)
 
     def processes(self) -> list[ProcTiming]:
         """Every process, by PU then pid."""
