@@ -137,9 +137,13 @@ def judge(
     blind: dict[str, str] = {}
     found = bounds(procs, models, switch, blind)
     iterations = 1
-    while chains and iterations < MAX_ITERATIONS:
+    converged = True
+    while chains:
         new = _propagate(chains, base, found, label_of)
         if new == jitter:
+            break
+        if iterations == MAX_ITERATIONS:
+            converged = False
             break
         jitter = new
         for label, j in jitter.items():
@@ -153,6 +157,11 @@ def judge(
         for p in procs
     ]
     chain_results = [_chain_result(c, found, base, label_of) for c in chains]
+    if not converged:
+        for r in chain_results:
+            if r.verdict == OK:
+                r.verdict, r.bound_us = UNSCHEDULABLE, None
+                r.why = f"the holistic analysis found no fixed point in {MAX_ITERATIONS} rounds"
     return results, chain_results, iterations
 
 

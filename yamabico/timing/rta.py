@@ -84,9 +84,11 @@ class TaskModel:
 
 
 def with_jitter(model: TaskModel, jitter_us: int) -> TaskModel:
-    """The model with its release jitter set to ``jitter_us`` (holistic analysis)."""
+    """The model with ``jitter_us`` more release jitter (holistic analysis)."""
     a = model.arrival
-    if isinstance(a, Periodic | PeriodicWithJitter):
+    if isinstance(a, PeriodicWithJitter):
+        period, jitter_us = a.period, a.jitter + jitter_us
+    elif isinstance(a, Periodic):
         period = a.period
     elif isinstance(a, Sporadic):
         period = a.mit
