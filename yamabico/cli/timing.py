@@ -25,7 +25,7 @@ def _us(value: int | None) -> str:
 
 
 def _colour(verdict: str) -> str:
-    if verdict == OK or verdict.startswith("met"):
+    if verdict in (OK, "met"):
         return f"[green]{escape(verdict)}[/]"
     if verdict in (VIOLATION, MISSED):
         return f"[bold red]{verdict}[/]"
