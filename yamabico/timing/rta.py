@@ -20,9 +20,9 @@ would drop each other. ``_Named`` adds the process's name to the value.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from fractions import Fraction
 from typing import Final, Literal, TypeAlias
 
 from response_time_analysis import fp
@@ -62,16 +62,17 @@ class TaskModel:
     deadline_us: int | None = None
     per_message: bool = True  # arrivals count messages (declared), not jobs (observed)
 
-    def rate_bound(self) -> float:
-        """An upper bound on the long-run utilisation of this task (jobs x WCET / time)."""
+    def rate_bound(self) -> Fraction | None:
+        """An upper bound on the long-run utilisation of this task (jobs x WCET / time),
+        exact; None when unbounded."""
         a = self.arrival
         if isinstance(a, Periodic | PeriodicWithJitter):
-            return self.wcet_us / a.period
+            return Fraction(self.wcet_us, a.period)
         if isinstance(a, Sporadic):
-            return self.wcet_us / a.mit
+            return Fraction(self.wcet_us, a.mit)
         # k + 1 jobs take at least dmin[k - 1]: at most k per dmin[k - 1] in the long run
         k = len(a.dmin)
-        return math.inf if a.dmin[-1] == 0 else self.wcet_us * k / a.dmin[-1]
+        return None if a.dmin[-1] == 0 else Fraction(self.wcet_us * k, a.dmin[-1])
 
     def span(self) -> int:
         """A time scale of the arrivals [us]: the period, or the vector's last window."""
@@ -115,9 +116,9 @@ def analyse_pu(models: Sequence[TaskModel], switch_us: int) -> dict[str, Bound]:
     out: dict[str, Bound] = {}
     for tua in models:
         hep = [m for m in models if m.priority >= tua.priority]
-        load = sum(m.rate_bound() for m in hep if m is not tua) + tua.rate_bound()
-        extra = sum(switch_us / m.span() for m in hep if m is not tua)
-        if load + extra >= 1.0:
+        rates = [m.rate_bound() for m in hep]
+        extra = sum((Fraction(switch_us, m.span()) for m in hep if m is not tua), Fraction(0))
+        if any(r is None for r in rates) or sum(r for r in rates if r) + extra > 1:
             out[tua.name] = None  # over 100 %: no level-i busy window ends
             continue
         tasks = [
