@@ -103,8 +103,10 @@ def main() -> None:
                     ("timing: whole", best(analyse, path, args.repeat)),
                 ]
                 for name, (wall, cpu) in rows:
-                    print(f"  {name:18} wall {wall:6.2f} s  cpu {cpu:6.2f} s  "
-                          f"{n / wall / 1e3:6.0f} k events/s")  # fmt: skip
+                    print(
+                        f"  {name:18} wall {wall:6.2f} s  cpu {cpu:6.2f} s  "
+                        f"{n / wall / 1e3:6.0f} k events/s"
+                    )
                 (vw, vc), (jw, jc), (aw, ac) = (r for _, r in rows)
                 print(f"  ratio verify / jobs: wall {vw / jw:.2f}x, cpu {vc / jc:.2f}x (goal >= 1)")
                 print(f"  ratio verify / whole timing: wall {vw / aw:.2f}x, cpu {vc / ac:.2f}x")

@@ -14,8 +14,9 @@ from yamabico.trace.events import Event
 UNIT_US = 1000  # one time unit of a textbook task set [us]
 #: The textbooks' zero-overhead processor, as near as RCS allows: every SVC costs 1 us
 #: (the kernel's floor, so that no loop takes no time) and a context switch nothing.
-BARE = CostModel(wait_us=1, send_us=1, send_per_byte_us=0, compute_us=1, alarm_us=1,
-                 io_us=1, switch_us=0)  # fmt: skip
+BARE = CostModel(
+    wait_us=1, send_us=1, send_per_byte_us=0, compute_us=1, alarm_us=1, io_us=1, switch_us=0
+)
 
 
 def periodic(ctx: Context) -> Generator[SVC, Any, None]:

@@ -33,8 +33,9 @@ def record(stuck_at: int | None, stuck_us: int = 1_000, until_us: int = 100_000)
     sink = ListSink()
     m = Machine(seed=0, sink=sink)
     m.add_pu("cpu")
-    m.add_process("cpu", 1, "TICK", ticking, priority=5,
-                  params={"stuck_at": stuck_at, "stuck_us": stuck_us})  # fmt: skip
+    m.add_process(
+        "cpu", 1, "TICK", ticking, priority=5, params={"stuck_at": stuck_at, "stuck_us": stuck_us}
+    )
     m.run(until_us=until_us)
     return sink.events
 
@@ -63,8 +64,11 @@ def test_a_busy_period_longer_than_the_busy_window_is_a_violation() -> None:
         "T1": Declared(wcet_us=2_003, min_interarrival_us=5_000),
         "T2": Declared(wcet_us=3_000, min_interarrival_us=7_000),
     }
-    t2 = next(p for p in timing(run.events, TimingSpec(low, switch_us={"cpu": 0})).processes
-              if p.name == "T2")  # fmt: skip
+    t2 = next(
+        p
+        for p in timing(run.events, TimingSpec(low, switch_us={"cpu": 0})).processes
+        if p.name == "T2"
+    )
     assert t2.verdict == VIOLATION and "several messages" in t2.why
 
 

@@ -296,9 +296,8 @@ def _per_message(p: ProcTiming, m: TaskModel, bound: int, busy: int) -> list[tup
         problems.append((f"a job took {p.single_max} us > bound {bound} us", p.single_seq))
     if p.busy_max is not None and p.busy_max > busy:
         problems.append(
-            (f"a job of several messages took {p.busy_max} us > busy window {busy} us",
-             p.busy_seq)
-        )  # fmt: skip
+            (f"a job of several messages took {p.busy_max} us > busy window {busy} us", p.busy_seq)
+        )
     if p.open_age is not None and p.open_age > busy and p.open_seq is not None:
         problems.append(
             (f"a job still open after {p.open_age} us > busy window {busy} us", p.open_seq)
@@ -307,9 +306,8 @@ def _per_message(p: ProcTiming, m: TaskModel, bound: int, busy: int) -> list[tup
     unit = p.exec_unit_max
     if unit is not None and unit > m.wcet_us:
         problems.append(
-            (f"a job executed {unit} us a message > declared WCET {m.wcet_us} us",
-             p.exec_unit_seq)
-        )  # fmt: skip
+            (f"a job executed {unit} us a message > declared WCET {m.wcet_us} us", p.exec_unit_seq)
+        )
     return problems
 
 

@@ -20,8 +20,9 @@ def deriver_for(spec: TimingSpec, on_job: Callable[[Job], None] | None = None) -
     return JobDeriver(spec.switch_us, on_job=on_job, chains=chains)
 
 
-def report_of(d: JobDeriver, spec: TimingSpec, *, path: str = "", problem: str | None = None
-              ) -> TimingReport:  # fmt: skip
+def report_of(
+    d: JobDeriver, spec: TimingSpec, *, path: str = "", problem: str | None = None
+) -> TimingReport:
     """Judge what ``d`` has seen against ``spec``."""
     d.finish()
     names = {p.name for p in d.processes()}

@@ -38,10 +38,14 @@ class ChainTracker:
 
     def __init__(self, specs: Sequence[ChainSpec]) -> None:
         self.chains = [
-            ChainTiming(s, [None] * len(s.path), hop_max=[None] * (len(s.path) - 1),
-                        hop_seq=[0] * (len(s.path) - 1))
+            ChainTiming(
+                s,
+                [None] * len(s.path),
+                hop_max=[None] * (len(s.path) - 1),
+                hop_seq=[0] * (len(s.path) - 1),
+            )
             for s in specs
-        ]  # fmt: skip
+        ]
         # (pu, pid) -> [(chain index, position)]
         self.where: dict[tuple[str, int], list[tuple[int, int]]] = {}
         # (pu, pid, chain) -> origin (release t, release seq) of the instance its job carries
