@@ -124,3 +124,16 @@ def test_verify_timing_fails_on_a_missed_deadline_in_the_logs_scenario(
     code, out, _ = run(["verify", str(log), "--timing"], capsys)
     assert code == 1 and "all invariants hold" in out and "MISSED" in out
     assert run(["timing", str(log)], capsys)[0] == 1  # the log's own scenario
+
+
+def test_a_chain_given_on_the_command_line_is_timed(
+    relay_log: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    code, out, _ = run(["timing", str(relay_log), "--chain", "PARENT,REMOTE", "--json"], capsys)
+    (chain,) = json.loads(out)["chains"]
+    assert code == 0 and chain["path"] == ["PARENT", "REMOTE"] and chain["instances"] > 0
+    assert chain["lat_max_us"] <= chain["bound_us"]
+    code, _, err = run(["timing", str(relay_log), "--chain", "PARENT"], capsys)
+    assert code == 2 and "two or more" in err
+    code, _, err = run(["timing", str(relay_log), "--chain", "PARENT,NOBODY"], capsys)
+    assert code == 2 and "no process 'NOBODY'" in err

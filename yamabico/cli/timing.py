@@ -16,7 +16,7 @@ from rich.console import Console
 from rich.markup import escape
 from rich.table import Table
 
-from yamabico.timing import TimingReport, timing_log
+from yamabico.timing import ChainSpec, TimingReport, timing_log
 from yamabico.timing.report import MISSED, OBSERVED_NOTE, OK, VIOLATION
 
 
@@ -124,8 +124,17 @@ def render(report: TimingReport, console: Console) -> None:
     type=click.Path(dir_okay=False, path_type=Path),
     help="Take [timing] from this scenario file instead of the log's own scenario.",
 )
+@click.option(
+    "--chain",
+    "chains",
+    multiple=True,
+    metavar="A,B,C",
+    help="Also time this message flow end to end (process names; repeatable).",
+)
 @click.pass_context
-def timing_cmd(ctx: click.Context, log: Path, as_json: bool, scenario: Path | None) -> None:
+def timing_cmd(
+    ctx: click.Context, log: Path, as_json: bool, scenario: Path | None, chains: tuple[str, ...]
+) -> None:
     """Observed response times of LOG beside the bounds of a response-time analysis.
 
     Per process: jobs, execution time, arrivals, the bound R of a fixed-priority
@@ -138,13 +147,23 @@ def timing_cmd(ctx: click.Context, log: Path, as_json: bool, scenario: Path | No
     Examples:
       yamabico timing logs/maze-s0.mcap
       yamabico timing run.mcap --scenario timed.toml --json
+      yamabico timing logs/maze-s0.mcap --chain SONAR,FLW,CD,LEG
     """
+    extra = []
+    for given in chains:
+        path = tuple(n.strip() for n in given.split(","))
+        if len(path) < 2 or not all(path) or len(set(path)) != len(path):
+            raise click.BadParameter(
+                f"{given!r}: name two or more different processes, e.g. SONAR,FLW",
+                param_hint="--chain",
+            )
+        extra.append(ChainSpec(path))
     text = None
     if scenario is not None:
         from yamabico.sim.scenario import load_file  # checks [timing] with file and line
 
         text = load_file(scenario).text
-    report = timing_log(log, scenario_text=text, scenario_source=str(scenario))
+    report = timing_log(log, scenario_text=text, scenario_source=str(scenario), chains=extra)
     if as_json:
         click.echo(json.dumps(report.to_json_obj()))
     else:

@@ -388,6 +388,8 @@ def _chain_result(
                 r.verdict_seq = over[0][1]
             elif observed:
                 r.why = OBSERVED_NOTE
+        if c.instances == 0 and r.verdict == OK:
+            r.why = "no message went along it in the log"
     if r.deadline_us is not None:
         if c.lat_max is not None and c.lat_max > r.deadline_us:
             r.deadline_verdict = MISSED

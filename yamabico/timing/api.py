@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
+import dataclasses
 import os
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Sequence
 
 from yamabico.timing.analysis import judge
 from yamabico.timing.chains import ChainTracker
-from yamabico.timing.declared import TimingError, TimingSpec, spec_from_text
+from yamabico.timing.declared import ChainSpec, TimingError, TimingSpec, spec_from_text
 from yamabico.timing.jobs import Job, JobDeriver
 from yamabico.timing.report import TimingReport
 from yamabico.trace.events import Event
@@ -51,11 +52,13 @@ def timing_log(
     scenario_text: str | None = None,
     scenario_source: str = "scenario",
     on_job: Callable[[Job], None] | None = None,
+    chains: Sequence[ChainSpec] = (),
 ) -> TimingReport:
     """Analyse a log; its own scenario's ``[timing]`` unless ``scenario_text`` is given.
 
     Raises ``NotALogError`` if the file cannot be read as a log, ``TimingError`` if the
-    ``[timing]`` table cannot be used.
+    ``[timing]`` table cannot be used. ``chains``: more chains to time, besides the
+    scenario's.
     """
     with open_log(path) as log:
         if scenario_text is None:
@@ -63,6 +66,8 @@ def timing_log(
         else:
             text, source = scenario_text, scenario_source
         spec = spec_from_text(text, source)
+        if chains:
+            spec = dataclasses.replace(spec, chains=(*spec.chains, *chains))
         d = deriver_for(spec, on_job)
         for batch in log.event_batches():
             d.feed(batch)
