@@ -42,7 +42,7 @@ def render(report: TimingReport, console: Console) -> None:
         ("process", "left"),
         ("prio", "right"),
         ("jobs", "right"),
-        ("WCET", "right"),
+        ("WCET obs", "right"),
         ("arrivals", "left"),
         ("bound R", "right"),
         ("resp max", "right"),
@@ -62,7 +62,7 @@ def render(report: TimingReport, console: Console) -> None:
             escape(f"{p.pu}/{p.name}"),
             str(p.priority),
             f"{p.jobs:,}",
-            _us(p.wcet_us if p.wcet_us is not None else p.exec_max_us),
+            _us(p.exec_max_us),
             escape(p.arrival or "-"),
             bound,
             _us(p.resp_max_us),
@@ -70,6 +70,11 @@ def render(report: TimingReport, console: Console) -> None:
             _us(p.slack_us),
             verdict,
         )
+        if p.model == "declared":
+            notes.append(
+                f"  {escape(p.pu)}/{escape(p.name)}: declared WCET {_us(p.wcet_us)} us, "
+                f"arrivals {escape(p.arrival)}"
+            )
         if p.why == OBSERVED_NOTE:
             observed.append(f"{p.pu}/{p.name}")
         elif p.why:
@@ -81,7 +86,7 @@ def render(report: TimingReport, console: Console) -> None:
                 f"{mean:,} us (min {lo:,}, max {hi:,})"
             )
     console.print(table)
-    console.print("  times in us; WCET, arrivals (T period, J jitter, dmin least gap) as analysed")
+    console.print("  times in us; arrivals as analysed: T period, J jitter, dmin least gap")
     if observed:
         console.print(f"  * models from the log ({OBSERVED_NOTE}): {escape(', '.join(observed))}")
     for line in notes:
