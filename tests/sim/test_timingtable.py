@@ -2,14 +2,18 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import pytest
 
 from yamabico.errors import ScenarioError
 from yamabico.kernel import CostModel
 from yamabico.sim.build import scaled_costs
+from yamabico.sim.recording import record
 from yamabico.sim.scenario import load_text
 from yamabico.sim.timingtable import ChainConfig, TimingConfig
 from yamabico.timing import Declared, spec_from_text
+from yamabico.trace.reader import open_log
 
 MINIMAL = """name = "mini"
 [world]
@@ -88,3 +92,16 @@ def test_the_analysis_scales_the_context_switch_with_the_clock_as_the_kernel_doe
     spec = spec_from_text(MINIMAL + "[pus.brain]\nclock_mhz = 2.0\n")
     assert spec.switch_us == {"brain": scaled_costs(2.0).switch_us}
     assert scaled_costs(1.0).switch_us == CostModel().switch_us == 30
+
+
+def test_a_timing_table_changes_no_event_of_the_run(tmp_path: Path) -> None:
+    plain = 'name = "relay"\n[run]\nduration_s = 2\n[kernel]\ndemo = "relay"\n'
+    timed = plain + "[timing.PARENT]\nwcet_us = 500\nperiod_us = 500000\ndeadline_us = 9000\n"
+    logs = []
+    for i, text in enumerate((plain, timed)):
+        path = tmp_path / f"{i}.mcap"
+        record(load_text(text, f"{i}.toml"), 0, path)
+        with open_log(path) as log:
+            logs.append((list(log.events()), log.scenario_text))
+    assert logs[0][0] == logs[1][0] and len(logs[0][0]) > 100
+    assert logs[1][1] == timed  # the table travels with the log, for yamabico timing
