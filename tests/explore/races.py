@@ -6,7 +6,7 @@ from collections.abc import Generator
 from typing import Any
 
 from yamabico.explore.run import Target
-from yamabico.kernel import SVC, Alarm, Context, Machine, Message, Send, Wait
+from yamabico.kernel import SVC, Alarm, Chooser, Context, Machine, Message, Send, Wait
 from yamabico.trace.sink import ListSink
 
 Gen = Generator[SVC, Any, None]
@@ -30,8 +30,9 @@ def _ordered_receiver(ctx: Context) -> Gen:
 def two_senders(per_msg_max_us: int = 0) -> Target:
     """A on PU a and B on PU b each send once to R on PU c; R assumes A's comes first."""
 
-    def build(sink: ListSink) -> tuple[Machine, int, int | None]:
+    def build(sink: ListSink, chooser: Chooser) -> tuple[Machine, int, int | None]:
         m = Machine(sink=sink)
+        m.chooser = chooser
         for pu in ("a", "b", "c"):
             m.add_pu(pu)
         m.add_link("a", "c", per_msg_us=500)
@@ -71,8 +72,9 @@ def answer_before_alarm() -> Target:
     declared range [500, 700] us lets it come later.
     """
 
-    def build(sink: ListSink) -> tuple[Machine, int, int | None]:
+    def build(sink: ListSink, chooser: Chooser) -> tuple[Machine, int, int | None]:
         m = Machine(sink=sink)
+        m.chooser = chooser
         m.add_pu("a")
         m.add_pu("b")
         m.add_link("a", "b", per_msg_us=500, per_byte_us=0)

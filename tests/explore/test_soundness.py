@@ -17,7 +17,7 @@ from yamabico.explore.run import Target
 from yamabico.explore.search import Limits, dfs
 from yamabico.fuzz.scenario import FuzzScenario, build_machine
 from yamabico.fuzz.strategies import GenConfig, machines
-from yamabico.kernel import SVC, Context, Machine, Send, Wait
+from yamabico.kernel import SVC, Chooser, Context, Machine, Send, Wait
 from yamabico.trace.sink import ListSink
 
 Gen = Generator[SVC, Any, None]
@@ -27,8 +27,10 @@ UNTIL_US = 20_000  # a time bound: equivalent schedules agree on the state at a 
 
 
 def _target(scenario: FuzzScenario) -> Target:
-    def build(sink: ListSink) -> tuple[Machine, int, int | None]:
-        return build_machine(scenario, seed=0, sink=sink), UNTIL_US, None
+    def build(sink: ListSink, chooser: Chooser) -> tuple[Machine, int, int | None]:
+        m = build_machine(scenario, seed=0, sink=sink)
+        m.chooser = chooser
+        return m, UNTIL_US, None
 
     return Target("generated", build)
 
@@ -59,8 +61,9 @@ def _tied_target(plan: list[list[tuple[int, int]]], latency_max_us: int) -> Targ
         while True:
             yield Wait()
 
-    def build(sink: ListSink) -> tuple[Machine, int, int | None]:
+    def build(sink: ListSink, chooser: Chooser) -> tuple[Machine, int, int | None]:
         m = Machine(sink=sink)
+        m.chooser = chooser
         for name in names:
             m.add_pu(name, pool_bytes=96)
         for i, a in enumerate(names):

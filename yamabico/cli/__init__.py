@@ -33,6 +33,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "fuzz": ("yamabico.cli.fuzz", "fuzz"),
     "reproduce": ("yamabico.cli.reproduce", "reproduce_cmd"),
     "timing": ("yamabico.cli.timing", "timing_cmd"),
+    "explore": ("yamabico.cli.explore", "explore_cmd"),
 }
 
 

@@ -16,14 +16,14 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
-from yamabico.kernel import Choice, Machine
+from yamabico.kernel import Choice, Chooser, Machine
 from yamabico.kernel.choice import WORLD
 from yamabico.trace.events import Event, Fault, MsgReceive, MsgSend, RunEnd, Svc
 from yamabico.trace.sink import ListSink
 from yamabico.verify import verify
 
-#: The error text of a fault that the scenario itself injected (not a finding).
-INJECTED = "injected fault"
+#: How the error of a fault that the scenario itself injected starts (not a finding).
+INJECTED = "injected fault"  # yamabico.sim.faults.INJECTED_PREFIX, without importing sim
 
 
 @dataclass(frozen=True, slots=True)
@@ -31,7 +31,8 @@ class Target:
     """What is explored: a name and a function that builds a machine for a sink."""
 
     name: str
-    build: Callable[[ListSink], tuple[Machine, int, int | None]]  # machine, until_us, max_events
+    #: builds the machine for a sink, its chooser installed: (machine, until_us, max_events)
+    build: Callable[[ListSink, Chooser], tuple[Machine, int, int | None]]
 
 
 @dataclass(slots=True)
@@ -124,8 +125,7 @@ def run_once(
     sink = ListSink()
     recorder = Recorder(prefix, fallback, sink)
     recorder.stop = stop
-    machine, until_us, max_events = target.build(sink)
-    machine.chooser = recorder
+    machine, until_us, max_events = target.build(sink, recorder)
     recorder.machine = machine
     if follower is not None:  # sees the points and events as the run goes
         follower.out_points = recorder.points

@@ -44,6 +44,7 @@ class Stats:
     failing_states: set[str] = field(default_factory=set)
     points: dict[str, int] = field(default_factory=dict)  # label -> times met
     deviated: dict[str, int] = field(default_factory=dict)  # label -> times not default
+    reasons: dict[str, int] = field(default_factory=dict)  # run_end reason -> runs
     complete: bool = False  # every schedule within the bound was run
     elapsed_s: float = 0.0
 
@@ -54,6 +55,7 @@ class Stats:
         if out.pruned:
             self.pruned += 1
             return
+        self.reasons[out.reason] = self.reasons.get(out.reason, 0) + 1
         self.schedules.add(out.picks)
         self.final_states.add(out.final_state)
         for p in out.points:

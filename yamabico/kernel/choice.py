@@ -69,6 +69,22 @@ class DefaultChooser:
         return 0
 
 
+class ScheduleChooser:
+    """Replays a schedule: ``(position, option)`` at each listed point, else option 0."""
+
+    __slots__ = ("at", "position")
+
+    def __init__(self, deviations: tuple[tuple[int, int], ...]) -> None:
+        self.at = dict(deviations)
+        self.position = 0
+
+    def choose(self, choice: Choice) -> int:
+        """The recorded option of this point (0 where the schedule took the default)."""
+        pick = self.at.get(self.position, 0)
+        self.position += 1
+        return pick if pick < len(choice.options) else 0
+
+
 def choose(m: Machine, choice: Choice) -> int:
     """Ask ``m``'s chooser (option 0 when it has none): for devices and faults."""
     chooser = m.chooser

@@ -22,10 +22,12 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
-from yamabico.kernel import CostModel, Machine, Program
+from yamabico.kernel import Choice, Chooser, CostModel, Machine, Program
+from yamabico.kernel.choice import FAULT, ScheduleChooser, choose
 from yamabico.programs import cd, flw, leg, mf, relay_child, relay_parent, sonar, walw
 from yamabico.sim.channels import WORLD, Observer, WorldInfo
 from yamabico.sim.devices import Body, LegDevice, PoseTicker, SonarDevice
+from yamabico.sim.faults import INJECTED_PREFIX, faulting_at
 from yamabico.sim.scenario import Scenario
 from yamabico.sim.sonar import TRANSDUCERS, SonarModel
 from yamabico.sim.world import World
@@ -104,19 +106,40 @@ def build(
     sink: Sink | None = None,
     observer: Observer | None = None,
     on_tick: Callable[[int], None] | None = None,
+    chooser: Chooser | None = None,
 ) -> Run:
-    """Wire a Machine for ``scenario``: PUs, links, processes, devices, jobs, pose ticks."""
+    """Wire a Machine for ``scenario``: PUs, links, processes, devices, jobs, pose ticks.
+
+    ``chooser`` takes the scenario's declared choices (``yamabico explore``); without
+    one, a scenario's ``[explore] schedule`` is replayed, and otherwise every choice
+    is the default (no chooser at all: the plain loop).
+    """
     m = Machine(seed=seed, sink=sink)
+    if chooser is None and scenario.schedule is not None:
+        chooser = ScheduleChooser(scenario.schedule)
+    m.chooser = chooser
+    faults = scenario.faults
     for name, unit in scenario.pus.items():
-        m.add_pu(name, pool_bytes=unit.pool_bytes, costs=scaled_costs(unit.clock_mhz))
+        pool = unit.pool_bytes
+        if name in faults.small_pools:
+            small, p = faults.small_pools[name]
+            if choose(m, Choice(FAULT, f"pool {name}", ("none", "smaller"), prob=p)):
+                pool = small
+        m.add_pu(name, pool_bytes=pool, costs=scaled_costs(unit.clock_mhz))
     for name, link in scenario.links.items():
         a, b = name.split("-", 1)
         m.add_link(a, b, per_msg_us=link.per_msg_us, per_byte_us=link.per_byte_us)
+        stall_us, stall_p = faults.link_stalls.get(name, (0, 0.0))
+        for direction in m.links[-1][1:]:
+            direction.per_msg_max_us = link.per_msg_max_us
+            direction.stall_us, direction.stall_p = stall_us, stall_p
     table = RELAY if scenario.demo == "relay" else ROBOT
     derived: Mapping[str, dict[str, Any]] = {} if scenario.demo else _robot_params(scenario)
     addresses = {name: (pu, pid) for name, (pu, pid, *_rest) in table.items()}
     for name, (pu, pid, program, children, servers) in table.items():
         cfg = scenario.processes[name]
+        if name in faults.process_faults:
+            program = _faulting(m, name, program, *faults.process_faults[name])
         m.add_process(
             pu,
             pid,
@@ -138,7 +161,10 @@ def build(
             mount_radius=scenario.robot_radius,
         )
         m.add_device("leg", "leg", LegDevice(m, world, body, observer))
-        m.add_device("sonar", "sonar", SonarDevice(m, world, body, model, observer))
+        sonar_device = SonarDevice(m, world, body, model, observer)
+        sonar_device.faults = faults.sonar
+        sonar_device.echo_delay_us = scenario.sonar.echo_delay_us
+        m.add_device("sonar", "sonar", sonar_device)
         if observer is not None:
             observer.sample(WORLD, 0, world_info(world, scenario.robot_radius))
         PoseTicker(m, world, body, round(1_000_000 / scenario.pose_hz), observer, on_tick)
@@ -147,7 +173,31 @@ def build(
         _ticks(m, round(1_000_000 / scenario.pose_hz), on_tick)
     for job in scenario.jobs:
         m.job(job.t_us, addresses[job.process], job.data)
+    for name, (at_us, p) in faults.pu_halts.items():
+        _halt(m, name, at_us, p)
     return run
+
+
+def _faulting(m: Machine, name: str, program: Program, n: int, p: float) -> Program:
+    """``[faults.processes.NAME] svc = n``: the process crashes at its n-th SVC."""
+    choice = Choice(FAULT, f"process {name} svc {n}", ("none", "fault"), prob=p)
+    wrapped: Program = faulting_at(program, n, lambda: choose(m, choice))
+    return wrapped
+
+
+def _halt(m: Machine, pu: str, at_us: int, p: float) -> None:
+    """``[faults.pus.NAME] halt_s``: every process of the PU faults then (it stops)."""
+    choice = Choice(FAULT, f"halt {pu}", ("none", "halt"), prob=p)
+
+    def halt() -> None:
+        if not choose(m, choice):
+            return
+        unit = m.pus[pu]
+        for proc in unit.procs.values():
+            if not proc.faulted:
+                m.fault(proc, unit, f"{INJECTED_PREFIX}: PU {pu} halted")
+
+    m.call_at(at_us, halt)
 
 
 def world_info(world: World, robot_radius: float) -> WorldInfo:

@@ -13,11 +13,13 @@ and the moment the centre enters the exit circle (the run ends, reason "exit").
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from yamabico.kernel import DeviceCall, IoResult, Machine
+from yamabico.kernel import Choice, DeviceCall, IoResult, Machine
+from yamabico.kernel.choice import DELAY, FAULT, choose, span_values
 from yamabico.programs import protocol as p
 from yamabico.sim.channels import (
     MOTION,
@@ -30,6 +32,7 @@ from yamabico.sim.channels import (
     PoseSample,
     SonarSample,
 )
+from yamabico.sim.faults import SonarFaults
 from yamabico.sim.geometry import first_entry, wrap_angle
 from yamabico.sim.locomotion import (
     HALT,
@@ -43,7 +46,7 @@ from yamabico.sim.locomotion import (
     straight,
     turn,
 )
-from yamabico.sim.sonar import TRANSDUCERS, SonarModel, measure
+from yamabico.sim.sonar import TRANSDUCERS, Reading, SonarModel, measure, round_trip_us
 from yamabico.sim.world import World
 
 OBSTACLE_STEP_US = 5_000  # [us] sampling of the distance to moving obstacles
@@ -244,6 +247,8 @@ class SonarDevice:
         self.model = model
         self.obs: Observer = observer or _NoObserver()
         self.busy = False
+        self.faults = SonarFaults()  # declared by [faults.sonar]: asked per reading
+        self.echo_delay_us = (0, 0)  # declared by [sonar] echo_delay_us: asked per firing
 
     def __call__(self, call: DeviceCall) -> IoResult:
         """Fire the transducers of a mask; the echoes come back as an interrupt."""
@@ -260,7 +265,7 @@ class SonarDevice:
         for tr in TRANSDUCERS:
             if not mask & (1 << tr.bit):
                 continue
-            r = measure(self.world, pose, t, tr, self.model, self.m.rng)
+            r = self._faulty(measure(self.world, pose, t, tr, self.model, self.m.rng))
             ranges.append(p.mm(r.range))
             last = max(last, r.echo_us)
             self.obs.sample(
@@ -285,8 +290,29 @@ class SonarDevice:
             self.busy = False
             self.m.post(caller, irq)
 
+        lo, hi = self.echo_delay_us
+        if hi > lo:
+            values = span_values(lo, hi)
+            choice = Choice(DELAY, "sonar echo delay", tuple(map(str, values)), values)
+            last += values[choose(self.m, choice)]
+        elif lo:
+            last += lo
         self.m.call_at(t + last, echo)
         return IoResult("ok")
+
+    def _faulty(self, r: Reading) -> Reading:
+        """A reading as the declared faults leave it: lost, or a ghost echo."""
+        f = self.faults
+        if f.no_echo and choose(
+            self.m, Choice(FAULT, "sonar no echo", ("none", "lost"), prob=f.no_echo)
+        ):
+            return dataclasses.replace(r, range=None, echo_us=self.model.listen_us())
+        if f.wrong_range and r.range is not None:
+            choice = Choice(FAULT, "sonar wrong range", ("none", "wrong"), prob=f.wrong_range)
+            if choose(self.m, choice):
+                wrong = r.range * f.wrong_factor
+                return dataclasses.replace(r, range=wrong, echo_us=round_trip_us(wrong))
+        return r
 
 
 class PoseTicker:

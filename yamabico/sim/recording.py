@@ -13,7 +13,7 @@ scenario, seed and options give the same bytes.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -84,12 +84,15 @@ def record(
     duration_us: int | None = None,
     on_progress: Callable[[int], None] | None = None,
     foxglove: bool = True,
+    extra_metadata: Mapping[str, str] | None = None,
 ) -> Summary:
     """Run ``scenario`` with ``seed`` to ``duration_us`` (default: its own), writing ``path``;
-    ``foxglove=False`` leaves out the Foxglove channels."""
+    ``foxglove=False`` leaves out the Foxglove channels; ``extra_metadata`` is added to the
+    log's metadata (a counterexample's schedule)."""
     until = scenario.duration_us if duration_us is None else duration_us
     out = Path(path)
     extra = {"duration_us": str(until), "description": scenario.description}
+    extra.update(extra_metadata or {})
     with McapWriter(
         out,
         scenario_name=scenario.name,

@@ -16,9 +16,11 @@ Optional tables, whose defaults are the standard Yamabico 9 set-up (``ROBOT_PUS`
 ``description``; ``[run] pose_hz, start_time``; ``[[world.obstacles]]`` (``radius``, ``path``,
 ``speed``, ``start_s``, ``mode``); ``[robot] radius_m, speed_mps``; ``[sonar]
 cycle_ms, half_width_deg, max_range_m, noise_m``; ``[pus.NAME] pool_bytes,
-clock_mhz``; ``[links.A-B] per_msg_us, per_byte_us``; ``[processes.NAME] priority,
+clock_mhz``; ``[links.A-B] per_msg_us (or a range [lo, hi]),
+per_byte_us``; ``[processes.NAME] priority,
 params``; ``[[jobs]] t_s, process, data``; ``[timing.NAME]`` and ``[[timing.chains]]``
-(``yamabico timing``, docs/timing.md). A
+(``yamabico timing``, docs/timing.md); ``[faults]`` and ``[explore]`` (``yamabico.sim.faults``,
+docs/scenarios.md). A
 scenario without a world runs a kernel-only demo: ``[kernel] demo = "relay"``.
 """
 
@@ -34,6 +36,7 @@ from pathlib import Path
 from typing import Any
 
 from yamabico.errors import ScenarioError
+from yamabico.sim.faults import Faults, faults_table, schedule_table, span
 from yamabico.sim.geometry import Circle
 from yamabico.sim.locomotion import ROBOT_RADIUS_M, WALK_SPEED_MPS, Pose
 from yamabico.sim.starttime import DEFAULT_START_TIME_NS, start_time_ns
@@ -59,6 +62,7 @@ class LinkConfig:
 
     per_msg_us: int = 500
     per_byte_us: int = 1040  # 9600 baud, 8 data bits, start and stop bits
+    per_msg_max_us: int = 0  # > per_msg_us: ``per_msg_us = [lo, hi]``, chosen per message
 
 
 @dataclass(frozen=True, slots=True)
@@ -86,6 +90,7 @@ class SonarConfig:
     half_width_deg: float = 10.0
     max_range_m: float = 4.0
     noise_m: float = 0.003
+    echo_delay_us: tuple[int, int] = (0, 0)  # an extra delay of the echo interrupt, chosen
 
 
 @dataclass(frozen=True, slots=True)
@@ -111,6 +116,8 @@ class Scenario:
     demo: str | None = None
     timing: Mapping[str, TimingConfig] = field(default_factory=dict)
     chains: tuple[ChainConfig, ...] = ()
+    faults: Faults = field(default_factory=Faults)
+    schedule: tuple[tuple[int, int], ...] | None = None  # [explore] schedule: replay it
 
 
 #: The standard Yamabico 9 set-up.
@@ -151,12 +158,14 @@ _TOP = (
     "jobs",
     "kernel",
     "timing",
+    "faults",
+    "explore",
 )
 _TABLES: dict[str, tuple[str, ...]] = {
     "run": ("duration_s", "pose_hz", "start_time"),
     "world": ("walls", "exit", "obstacles"),
     "robot": ("start", "radius_m", "speed_mps"),
-    "sonar": ("cycle_ms", "half_width_deg", "max_range_m", "noise_m"),
+    "sonar": ("cycle_ms", "half_width_deg", "max_range_m", "noise_m", "echo_delay_us"),
     "kernel": ("demo",),
     "obstacle": ("radius", "path", "speed", "start_s", "mode"),
     "pu": ("pool_bytes", "clock_mhz"),
@@ -214,6 +223,12 @@ def load_text(text: str, source: str, default_name: str = "scenario") -> Scenari
     kw["jobs"] = _jobs(c, raw, procs) if "jobs" in raw else jobs
     if "timing" in raw:
         kw["timing"], kw["chains"] = timing_table(c, raw["timing"], kw["processes"])
+    if "faults" in raw:
+        kw["faults"] = faults_table(
+            c, raw["faults"], tuple(kw["pus"]), tuple(kw["links"]), tuple(kw["processes"])
+        )
+    if "explore" in raw:
+        kw["schedule"] = schedule_table(c, raw["explore"])
     return Scenario(**kw)
 
 
@@ -289,6 +304,7 @@ def _robot_part(c: Checker, raw: dict[str, Any], kw: dict[str, Any]) -> None:
             sonar.get("max_range_m", d.max_range_m), ("sonar", "max_range_m"), positive=True
         ),
         noise_m=c.number(sonar.get("noise_m", d.noise_m), ("sonar", "noise_m"), nonneg=True),
+        echo_delay_us=span(c, sonar.get("echo_delay_us", 0), ("sonar", "echo_delay_us"), 0, 10**7),
     )
 
 
@@ -316,8 +332,10 @@ def _pu(c: Checker, t: dict[str, Any], key: Key, d: PuConfig) -> PuConfig:
 
 
 def _link(c: Checker, t: dict[str, Any], key: Key, d: LinkConfig) -> LinkConfig:
+    lo, hi = span(c, t.get("per_msg_us", d.per_msg_us), (*key, "per_msg_us"), 0, 10**9)
     return LinkConfig(
-        per_msg_us=c.integer(t.get("per_msg_us", d.per_msg_us), (*key, "per_msg_us"), 0, 10**9),
+        per_msg_us=lo,
+        per_msg_max_us=hi if hi > lo else 0,
         per_byte_us=c.integer(t.get("per_byte_us", d.per_byte_us), (*key, "per_byte_us"), 0, 10**9),
     )
 

@@ -1,0 +1,104 @@
+"""``yamabico explore``: the summary, a planted race found and saved, the counterexample
+replayed exactly by ``reproduce`` and accepted by ``verify``."""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Generator
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from yamabico.cli import main
+from yamabico.kernel import SVC, Context, Message
+from yamabico.programs import relay_parent
+from yamabico.sim import build as wiring
+from yamabico.sim.builtins import load
+
+
+def run_main(args: list[str], capsys: pytest.CaptureFixture[str]) -> tuple[int, str, str]:
+    with pytest.raises(SystemExit) as exit_info:
+        main(args)
+    out, err = capsys.readouterr()
+    code = exit_info.value.code
+    return (code if isinstance(code, int) else 0), out, err
+
+
+def planted_parent(ctx: Context) -> Generator[SVC, Any, None]:
+    """The relay's parent, which assumes the remote child's first tick comes before the
+    local child's second one (true with the nominal line, not with a slow one)."""
+    gen = relay_parent(ctx)
+    remote, local = ctx.children
+    local_ticks = 0
+    value: Any = None
+    while True:
+        value = yield gen.send(value)
+        if isinstance(value, Message) and value.key == 0:
+            if value.sender == local:
+                local_ticks += 1
+            elif value.sender == remote:
+                assert local_ticks <= 1, f"remote's first tick after {local_ticks} local ones"
+                local = ("", 0)  # checked once
+
+
+@pytest.fixture
+def planted(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> Path:
+    _pu, pid, _program, children, servers = wiring.RELAY["PARENT"]
+    monkeypatch.setitem(wiring.RELAY, "PARENT", ("brain", pid, planted_parent, children, servers))
+    path = tmp_path / "slow-line.toml"
+    text = load("relay").text.replace("duration_s = 10", "duration_s = 1")
+    path.write_text(text + "\n[links.brain-io]\nper_msg_us = [500, 80000]\n", encoding="utf-8")
+    return path
+
+
+def test_explore_relay_reports_its_runs(capsys: pytest.CaptureFixture[str]) -> None:
+    code, out, _ = run_main(["explore", "relay", "--json"], capsys)
+    assert code == 0
+    s = json.loads(out)
+    assert s["runs"] >= 1 and s["complete"] and s["failures"] == 0
+    assert s["final_states"] >= 1 and s["schedules"] == s["runs"] - s["pruned"]
+    assert "order brain|io" in s["choice_points"]
+
+
+def test_the_default_schedule_passes_the_planted_race(
+    planted: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    code, out, _ = run_main(["explore", str(planted), "--max-deviations", "1"], capsys)
+    assert code == 0, out
+    assert "no run failed" in out
+
+
+def test_a_planted_race_is_found_shrunk_and_replayed(
+    planted: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out_dir = tmp_path / "ce"
+    args = ["explore", str(planted), "--max-deviations", "2", "--out", str(out_dir), "--json"]
+    code, out, _ = run_main(args, capsys)
+    assert code == 1, out
+    ce = json.loads(out)["counterexample"]
+    assert ce["failed"] == ["fault"]
+    assert len(ce["deviations"]) == 2
+    assert all(
+        p.startswith("latency brain>io") or p.startswith("latency io>brain") for p in ce["points"]
+    )
+    log, toml = Path(ce["log"]), Path(ce["scenario"])
+    assert "[explore]\nschedule = " in toml.read_text(encoding="utf-8")
+    code, out, _ = run_main(["reproduce", str(log)], capsys)
+    assert code == 0, out
+    assert ": identical, " in out
+    code, out, _ = run_main(["verify", str(log)], capsys)
+    assert code in (0, 1), out  # it reads it: the finding is a fault, not an invariant
+    # the same exploration again would overwrite the counterexample: refused
+    code, _, err = run_main(args, capsys)
+    assert code == 2 and "--force" in err
+
+
+def test_explore_refuses_a_scenario_that_replays_a_schedule(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    path = tmp_path / "s.toml"
+    path.write_text(load("relay").text + "\n[explore]\nschedule = [[0, 1]]\n", encoding="utf-8")
+    code, _, err = run_main(["explore", str(path)], capsys)
+    assert code == 2
+    assert err.startswith("error: ") and "[explore]" in err

@@ -1,0 +1,186 @@
+"""``yamabico explore``: every schedule and declared fault of a scenario, each run audited.
+
+Runs the scenario again and again, each time steered through its choice points
+(ties between PUs, declared latency and delay ranges, declared faults), audits
+every run with the verifier and stops at the first failure unless ``--keep-going``;
+a failure is shrunk to the fewest deviations from the default schedule and saved
+as a counterexample that replay, verify and reproduce accept. Exit 0 when no run
+failed, 1 on a failure, 2 on bad input.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from typing import Any
+
+import click
+
+from yamabico.errors import YamabicoError
+
+EXIT_OK = 0
+EXIT_FAILED = 1
+
+
+def _summary(stats: Any, strategy: str, limits: Any) -> dict[str, Any]:
+    rate = stats.transitions / stats.elapsed_s if stats.elapsed_s > 0 else 0.0
+    return {
+        "strategy": strategy,
+        "max_deviations": limits.max_deviations,
+        "runs": stats.runs,
+        "pruned": stats.pruned,
+        "schedules": len(stats.schedules),
+        "final_states": len(stats.final_states),
+        "failing_final_states": len(stats.failing_states),
+        "failures": len(stats.failures),
+        "complete": stats.complete,
+        "run_end": dict(sorted(stats.reasons.items())),
+        "transitions": stats.transitions,
+        "transitions_per_s": round(rate),
+        "elapsed_s": round(stats.elapsed_s, 3),
+        "choice_points": {
+            label: {"met": n, "deviated": stats.deviated.get(label, 0)}
+            for label, n in sorted(stats.points.items())
+        },
+    }
+
+
+@click.command("explore")
+@click.argument("scenario")
+@click.option(
+    "--strategy",
+    type=click.Choice(["dfs", "random", "pct"]),
+    default="dfs",
+    show_default=True,
+    help="dfs: every schedule within --max-deviations (sleep sets); random, pct: sampled.",
+)
+@click.option(
+    "--max-deviations",
+    type=click.IntRange(min=0),
+    default=2,
+    show_default=True,
+    help="How many choices may differ from the default (dfs; pct: its change points).",
+)
+@click.option("--max-runs", type=click.IntRange(min=1), default=None, help="Stop after N runs.")
+@click.option(
+    "--time-limit", type=click.FloatRange(min=0.0), default=None, help="Stop after S seconds."
+)
+@click.option("--seed", type=int, default=0, show_default=True, help="The runs' seed.")
+@click.option(
+    "--duration",
+    type=click.FloatRange(min=0.0, min_open=True),
+    default=None,
+    help="Simulated seconds of each run (default: the scenario's).",
+)
+@click.option(
+    "--out",
+    "out_dir",
+    type=click.Path(file_okay=False),
+    default="logs",
+    show_default=True,
+    help="Where a counterexample is written.",
+)
+@click.option("--keep-going", is_flag=True, help="Do not stop at the first failure.")
+@click.option("--force", is_flag=True, help="Replace an existing counterexample file.")
+@click.option("--json", "as_json", is_flag=True, help="Print the summary as JSON.")
+@click.option("--quiet", is_flag=True, help="Print only the verdict.")
+def explore_cmd(
+    scenario: str,
+    strategy: str,
+    max_deviations: int,
+    max_runs: int | None,
+    time_limit: float | None,
+    seed: int,
+    duration: float | None,
+    out_dir: str,
+    keep_going: bool,
+    force: bool,
+    as_json: bool,
+    quiet: bool,
+) -> None:
+    """Explore the schedules and declared faults of SCENARIO (a built-in name or a .toml).
+
+    \b
+    Examples:
+      yamabico explore relay
+      yamabico explore maze --strategy random --max-runs 50 --duration 120
+      yamabico explore my.toml --max-deviations 1 --keep-going --json
+    """
+    from yamabico.explore import Limits, dfs, sample, shrink
+    from yamabico.explore.scenario import scenario_target, write_counterexample
+    from yamabico.sim.builtins import resolve
+
+    loaded = resolve(scenario)
+    if loaded.schedule is not None:
+        raise YamabicoError(
+            f"{scenario} replays a schedule ([explore] schedule): explore the scenario it came "
+            "from, or remove the [explore] table"
+        )
+    duration_us = None if duration is None else round(duration * 1_000_000)
+    target = scenario_target(loaded, seed, duration_us)
+    limits = Limits(max_deviations, max_runs, time_limit, keep_going)
+    if strategy == "dfs":
+        stats = dfs(target, limits)
+    else:
+        stats = sample(target, limits, seed=seed, strategy=strategy)
+    summary = _summary(stats, strategy, limits)
+    files = None
+    if stats.failures:
+        best, tries = shrink(target, stats.failures[0])
+        files = write_counterexample(
+            loaded, seed, best.deviations, out_dir,
+            failed=best.failed, duration_us=duration_us, force=force,
+        )  # fmt: skip
+        summary["counterexample"] = {
+            "log": str(files.log),
+            "scenario": str(files.scenario),
+            "failed": list(best.failed),
+            "detail": best.detail,
+            "deviations": [list(d) for d in best.deviations],
+            "shrink_runs": tries,
+            "points": [best.points[i].label for i, _ in best.deviations],
+        }
+    if as_json:
+        json.dump(summary, sys.stdout, indent=2)
+        sys.stdout.write("\n")
+    elif not quiet:
+        _print(summary)
+    if files is not None:
+        if not as_json:
+            ce = summary["counterexample"]
+            click.echo(f"FAILED {', '.join(ce['failed'])}: {ce['detail']}")
+            where = "; ".join(
+                f"#{d[0]} {p} -> option {d[1]}"
+                for d, p in zip(ce["deviations"], ce["points"], strict=True)
+            )
+            n = len(ce["deviations"])
+            click.echo(f"shrunk in {ce['shrink_runs']} runs to {n} deviation(s): {where or 'none'}")
+            click.echo(f"counterexample: {files.log}")
+            click.echo(f"scenario:       {files.scenario}")
+            for what, command in files.commands():
+                click.echo(f"{what + ':':15} {command}")
+        raise click.exceptions.Exit(EXIT_FAILED)
+    if quiet and not as_json:
+        click.echo(f"ok: {summary['runs']} runs, no failure")
+    raise click.exceptions.Exit(EXIT_OK)
+
+
+def _print(s: dict[str, Any]) -> None:
+    bound = f"within {s['max_deviations']} deviation(s)" if s["strategy"] == "dfs" else "sampled"
+    done = "all explored" if s["complete"] else "stopped at a limit"
+    click.echo(
+        f"{s['runs']} runs ({s['strategy']}, {bound}, {done}): {s['schedules']} distinct "
+        f"schedules, {s['final_states']} distinct final states, {s['pruned']} cut by sleep sets"
+    )
+    click.echo(
+        f"{s['transitions']:,} kernel events in {s['elapsed_s']:.1f} s "
+        f"({s['transitions_per_s']:,} events/s)"
+    )
+    ends = ", ".join(f"{reason} {n}" for reason, n in s["run_end"].items())
+    click.echo(f"runs ended by: {ends or 'nothing (every run was cut)'}")
+    points = s["choice_points"]
+    click.echo(f"choice points met: {len(points)}")
+    for label, n in points.items():
+        click.echo(f"  {label:32} met {n['met']:6}  taken otherwise {n['deviated']:6}")
+    if not s["failures"]:
+        click.echo("no run failed")
