@@ -1,0 +1,145 @@
+"""Feed a log's records to every property's monitor, in one pass, incrementally.
+
+:class:`PropsChecker` takes kernel events and ``/sim/*`` samples one at a time (or
+as :meth:`~yamabico.trace.reader.LogReader.records` yields them), advances the
+log's clock for the deadlines before each, and hands each record only to the
+monitors that name its topic. A record no property reads costs a dict lookup.
+The same object serves ``verify`` (a whole log), ``record`` (online, event by
+event, with ``on_violation`` to stop the run) and the fuzzer's in-memory audit.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable, Sequence
+from typing import Any
+
+from yamabico.props import language as L
+from yamabico.props import topics
+from yamabico.props.compiler import referenced_fields
+from yamabico.props.monitors import Monitor
+from yamabico.props.report import Point, Report, Witness
+from yamabico.trace.events import EVENT_TYPES, Event
+
+_TAGS: dict[type, str] = {cls: cls.__struct_config__.tag for cls in EVENT_TYPES}  # type: ignore[misc]
+
+
+class PropsChecker:
+    """Checks properties over a stream of records; :meth:`report` gives the verdicts."""
+
+    def __init__(
+        self,
+        props: Sequence[L.Property],
+        on_violation: Callable[[Witness], None] | None = None,
+    ) -> None:
+        self.monitors = [Monitor(p, on_violation) for p in props]
+        self._by_topic: dict[str, list[Monitor]] = {}
+        for m in self.monitors:
+            for topic in sorted(m.topics):
+                self._by_topic.setdefault(topic, []).append(m)
+        fields = {f for p in props for f in referenced_fields(p)}
+        wanted = set(self._by_topic)
+        join = bool(wanted & (topics.MESSAGE_KINDS - {"msg_send"}))
+        pose = any(t == "/sim/pose" and f in topics.POSE_DERIVED for t, f in fields)
+        self.context = topics.Context(join=join, pose_derived=pose)
+        #: Kernel kinds whose field dicts are built (msg_send too, to join later events).
+        self._kinds = {t for t in wanted if t in topics.KERNEL_FIELDS}
+        if join:
+            self._kinds.add("msg_send")
+        #: ``/sim/*`` channels to read from a log (``/sim/world`` for the walls).
+        self.sim_topics = frozenset(
+            {t for t in wanted if t in topics.SIM_FIELDS} | ({"/sim/world"} if pose else set())
+        )
+        self._deadline_monitors = [m for m in self.monitors if m.kind in (L.RESPONSE, L.EXISTENCE)]
+        self._next_deadline: int | None = None
+        self._started = False
+        self.events = 0
+        self.t_end: int | None = None
+        self._last_t = 0
+
+    # -- feeding -----------------------------------------------------------
+
+    def feed(self, records: Iterable[Event | tuple[str, int, Any]]) -> None:
+        """Take kernel events and ``(topic, t_us, obj)`` samples, in log order."""
+        for r in records:
+            if type(r) is tuple:
+                self.sample(*r)
+            else:
+                self.event(r)  # type: ignore[arg-type]
+
+    def _clock(self, t: int, pt: Point) -> None:
+        if not self._started:
+            self._started = True
+            for m in self.monitors:
+                m.start(pt)
+        nd = self._next_deadline
+        if nd is not None and t > nd:
+            self._expire(t)
+        self._last_t = t
+
+    def _expire(self, t: int) -> None:
+        nxt: int | None = None
+        for m in self._deadline_monitors:
+            d = m.next_deadline
+            if d is not None and d < t:
+                m.expire(t)
+                d = m.next_deadline
+            if d is not None and (nxt is None or d < nxt):
+                nxt = d
+        self._next_deadline = nxt
+
+    def _dispatch(self, ms: list[Monitor], topic: str, rec: dict[str, Any], pt: Point) -> None:
+        for m in ms:
+            m.on(topic, rec, pt)
+            d = m.next_deadline
+            if d is not None and (self._next_deadline is None or d < self._next_deadline):
+                self._next_deadline = d
+
+    def event(self, ev: Event) -> None:
+        """One kernel event."""
+        self.events += 1
+        kind = _TAGS[type(ev)]
+        ctx = self.context
+        if kind == "proc":
+            ctx.note_proc(ev)  # type: ignore[arg-type]
+        elif kind == "run_end":
+            self.t_end = ev.t_end  # type: ignore[union-attr]
+        pid = getattr(ev, "pid", None)
+        if pid is None:
+            pid = getattr(ev, "src_pid", None)
+        pt = Point(ev.seq, ev.t, ev.pu, pid)
+        ctx.last = pt
+        self._clock(ev.t, pt)
+        if kind not in self._kinds:
+            return
+        rec = ctx.kernel(ev)
+        ms = self._by_topic.get(kind)
+        if ms:
+            self._dispatch(ms, kind, rec, pt)
+
+    def sample(self, topic: str, t_us: int, obj: Any) -> None:
+        """One ``/sim/*`` sample recorded at ``t_us``."""
+        if topic not in self.sim_topics:
+            return
+        ctx = self.context
+        pt = Point(ctx.last.seq, t_us, "sim", None)
+        self._clock(t_us, pt)
+        rec = ctx.sample(topic, t_us, obj)
+        ms = self._by_topic.get(topic)
+        if ms:
+            self._dispatch(ms, topic, rec, pt)
+
+    def report_after(self, records: Iterable[Event | tuple[str, int, Any]]) -> Report:
+        """Feed ``records``, then :meth:`report`."""
+        self.feed(records)
+        return self.report()
+
+    # -- the end -----------------------------------------------------------
+
+    def report(self, *, complete: bool | None = None, problem: str | None = None) -> Report:
+        """The verdicts; ``complete`` defaults to whether ``run_end`` was seen."""
+        whole = self.t_end is not None if complete is None else complete
+        t_end = self.t_end if self.t_end is not None else self._last_t
+        results = [m.finish(t_end, whole) for m in self.monitors]
+        if not whole and problem is None:
+            problem = "the log does not end with run_end"
+        return Report(results, self.events, whole, problem)

@@ -1,0 +1,235 @@
+"""What a property can talk about: one topic per kernel event kind and per ``/sim/*``
+channel, each with the trace's fields and readable derived ones.
+
+Kernel topics are the event kinds of the trace contract (``msg_send``, ``state``,
+``svc``, ...; ``/msg_send`` is accepted too, as HPL writes topics). Their fields are
+the event's own (``seq``, ``t`` [us], ``pu``, ...) plus:
+
+* ``process`` and ``name`` where the event has a ``pid``: ``"brain/WALW"``, ``"WALW"``
+  (pid 0 is ``RCS``, as in docs/programs.md);
+* on ``msg_send``, ``msg_deliver``, ``msg_receive``, ``link_tx`` and ``link_rx``: the
+  message's ``src``, ``dst`` (``"brain/WALW"``), ``src_name``, ``dst_name``, ``key``,
+  ``len`` and ``args``, its parameters decoded by :mod:`yamabico.props.messages`
+  (``args.t``, ``args.d``, ``args.front``, ...). A message's later events are joined
+  to its ``msg_send`` by the message id.
+
+``/sim/*`` topics carry the simulator's samples as recorded; ``/sim/pose`` adds the
+robot's ``clearance`` to the nearest wall [m] (centre distance minus the robot's
+radius, from ``/sim/world``'s walls, computed exactly), ``wall_distance`` [m],
+``exit_distance`` [m] and ``in_exit``; ``/sim/world`` adds ``has_exit``. A sample
+has no ``seq`` of its own: witnesses give it the ``seq`` of the last kernel event
+before it.
+
+The field names of the ``/sim/*`` channels repeat ``yamabico/sim/channels.py``
+(props may not import the simulator); a test keeps the two equal.
+"""
+
+from __future__ import annotations
+
+import difflib
+import math
+from typing import Any, Final
+
+import msgspec
+
+from yamabico.props import messages
+from yamabico.props.report import Point
+from yamabico.trace.events import KINDS, Event, MsgSend, Proc
+
+_COMMON_DERIVED: Final = ("kind", "process", "name")
+_MSG_DERIVED: Final = ("src", "dst", "src_name", "dst_name", "key", "len", "args", "data")
+MESSAGE_KINDS: Final = frozenset({"msg_send", "msg_deliver", "msg_receive", "link_tx", "link_rx"})
+
+
+def _struct_fields(cls: type[msgspec.Struct]) -> tuple[str, ...]:
+    return tuple(f.encode_name for f in msgspec.structs.fields(cls))
+
+
+#: Fields of each kernel topic.
+KERNEL_FIELDS: Final[dict[str, frozenset[str]]] = {
+    kind: frozenset(_struct_fields(cls))
+    | set(_COMMON_DERIVED)
+    | (set(_MSG_DERIVED) if kind in MESSAGE_KINDS else set())
+    for kind, cls in KINDS.items()
+}
+
+SIM_FIELDS: Final[dict[str, frozenset[str]]] = {
+    "/sim/world": frozenset(
+        {"t", "walls", "exit", "robot_radius", "obstacles", "transducers", "has_exit"}
+    ),
+    "/sim/pose": frozenset(
+        {"t", "x", "y", "theta", "cause", "clearance", "wall_distance"}
+        | {"exit_distance", "in_exit"}
+    ),
+    "/sim/sonar": frozenset(
+        {"t", "sensor", "range", "x", "y", "direction", "half_width", "t_echo"}
+    ),
+    "/sim/motion": frozenset({"t", "command", "v", "omega", "duration_us", "x", "y", "theta"}),
+    "/sim/obstacles": frozenset({"t", "centres"}),
+}
+
+#: Fields of ``/sim/pose`` that need the world's walls.
+POSE_DERIVED: Final = frozenset({"clearance", "wall_distance", "exit_distance", "in_exit"})
+
+#: Fields under which any sub-field may be asked for (``svc``'s ``args`` are per SVC).
+OPEN_FIELDS: Final = frozenset({("svc", "args"), ("proc", "children"), ("proc", "servers")})
+
+TOPICS: Final[tuple[str, ...]] = tuple(KERNEL_FIELDS) + tuple(SIM_FIELDS)
+
+
+def canonical(topic: str) -> str | None:
+    """The topic's canonical name (``/msg_send`` -> ``msg_send``), or None if unknown."""
+    if topic in SIM_FIELDS or topic in KERNEL_FIELDS:
+        return topic
+    bare = topic.removeprefix("/")
+    return bare if bare in KERNEL_FIELDS else None
+
+
+def suggest(word: str, choices: Any) -> str:
+    """``; did you mean 'x'?`` or nothing."""
+    close = difflib.get_close_matches(word, sorted(choices), n=1, cutoff=0.6)
+    return f"; did you mean {close[0]!r}?" if close else ""
+
+
+def fields_of(topic: str) -> frozenset[str]:
+    """The top-level field names of a canonical topic."""
+    return KERNEL_FIELDS.get(topic) or SIM_FIELDS[topic]
+
+
+def check_field(topic: str, path: tuple[str, ...]) -> str | None:
+    """Why ``path`` is not a field of ``topic`` (with a suggestion), or None if it is."""
+    top = path[0]
+    known = fields_of(topic)
+    if top not in known:
+        return f"{topic} has no field {top!r}{suggest(top, known)}"
+    if len(path) == 1 or (topic, top) in OPEN_FIELDS:
+        return None
+    if top == "args" and topic in MESSAGE_KINDS:
+        if len(path) == 2 and path[1] in messages.ARG_NAMES:
+            return None
+        sub = ".".join(path[1:])
+        return f"no message has a parameter {sub!r}{suggest(sub, messages.ARG_NAMES)}"
+    return f"{topic}'s field {top!r} has no sub-field {'.'.join(path[1:])!r}"
+
+
+def _segment_distance(px: float, py: float, wall: list[float]) -> float:
+    x1, y1, x2, y2 = wall
+    dx, dy = x2 - x1, y2 - y1
+    span = dx * dx + dy * dy
+    u = 0.0 if span == 0.0 else max(0.0, min(1.0, ((px - x1) * dx + (py - y1) * dy) / span))
+    return math.hypot(px - (x1 + u * dx), py - (y1 + u * dy))
+
+
+class Context:
+    """Turns trace records into the field dicts properties read; remembers what it must.
+
+    It keeps the names of the processes (from ``proc`` events), the messages in flight
+    (to join their later events to their ``msg_send``) and the world (for ``/sim/pose``).
+    ``kinds`` are the kernel topics some property reads; ``join`` whether any reads a
+    message event other than ``msg_send``; ``pose_derived`` whether any reads a field
+    that needs the walls.
+    """
+
+    def __init__(self, *, join: bool, pose_derived: bool) -> None:
+        self.join = join
+        self.pose_derived = pose_derived
+        self.names: dict[tuple[str, int], str] = {}
+        self.children: dict[tuple[str, int], frozenset[tuple[str, int]]] = {}
+        self.servers: dict[tuple[str, int], frozenset[tuple[str, int]]] = {}
+        self.messages: dict[int, dict[str, Any]] = {}
+        self.walls: list[list[float]] = []
+        self.radius = 0.0
+        self.exit: list[float] | None = None
+        self.last = Point(-1, 0, "", None)  # the last kernel event
+
+    def note_proc(self, ev: Proc) -> None:
+        """Learn a process's name, children and servers."""
+        addr = (ev.pu, ev.pid)
+        self.names[addr] = ev.name
+        self.children[addr] = frozenset((a[0], a[1]) for a in ev.children)
+        self.servers[addr] = frozenset((a[0], a[1]) for a in ev.servers)
+
+    def name(self, pu: str, pid: int) -> str:
+        """A process's name; ``RCS`` for pid 0, the pid as text when unknown."""
+        if pid == 0:
+            return "RCS"
+        return self.names.get((pu, pid), str(pid))
+
+    def message_fields(self, ev: MsgSend) -> dict[str, Any]:
+        """The readable fields of a message: names, and its parameters decoded."""
+        src, dst = (ev.src_pu, ev.src_pid), (ev.dst_pu, ev.dst_pid)
+        src_name, dst_name = self.name(*src), self.name(*dst)
+        args: dict[str, Any] = {}
+        if ev.key is not None:
+            if src in self.children.get(dst, ()):
+                relation = messages.CHILD
+            elif src in self.servers.get(dst, ()):
+                relation = messages.SERVER
+            else:
+                relation = messages.OTHER
+            layout = messages.layout(src_name, dst_name, ev.key, relation)
+            if layout is not None:
+                try:
+                    data = bytes.fromhex(ev.data)
+                except ValueError:
+                    data = b""
+                report = relation == messages.SERVER and src_name == "SONAR"
+                args = messages.decode(data, layout, report)
+        return {
+            "src": f"{ev.src_pu}/{src_name}",
+            "dst": f"{ev.dst_pu}/{dst_name}",
+            "src_name": src_name,
+            "dst_name": dst_name,
+            "key": ev.key,
+            "len": ev.len,
+            "data": ev.data,
+            "args": args,
+        }
+
+    def kernel(self, ev: Event) -> dict[str, Any]:
+        """The fields of a kernel event."""
+        rec: dict[str, Any] = msgspec.structs.asdict(ev)
+        kind = ev.__struct_config__.tag
+        rec["kind"] = kind
+        if "from_" in rec:
+            rec["from"] = rec.pop("from_")
+        pid = rec.get("pid")
+        if pid is not None:
+            name = self.name(ev.pu, pid)
+            rec["name"] = rec.get("name", name) if kind == "proc" else name
+            rec["process"] = f"{ev.pu}/{name}"
+        if kind in MESSAGE_KINDS:
+            if isinstance(ev, MsgSend):
+                fields = self.message_fields(ev)
+                if self.join:
+                    self.messages[ev.msg] = fields
+            else:
+                fields = self.messages.get(rec["msg"], {})
+                if kind == "msg_receive":
+                    self.messages.pop(rec["msg"], None)
+            rec.update(fields)
+        return rec
+
+    def sample(self, topic: str, t_us: int, obj: Any) -> dict[str, Any]:
+        """The fields of a ``/sim/*`` sample."""
+        rec: dict[str, Any] = dict(obj) if isinstance(obj, dict) else {"value": obj}
+        rec.setdefault("t", t_us)
+        if topic == "/sim/world":
+            self.walls = [w for w in rec.get("walls", []) if isinstance(w, list) and len(w) == 4]
+            self.radius = float(rec.get("robot_radius", 0.0) or 0.0)
+            ex = rec.get("exit")
+            self.exit = ex if isinstance(ex, list) and len(ex) == 3 else None
+            rec["has_exit"] = self.exit is not None
+        elif topic == "/sim/pose" and self.pose_derived:
+            x, y = float(rec.get("x", 0.0)), float(rec.get("y", 0.0))
+            if self.walls:
+                d = min(_segment_distance(x, y, w) for w in self.walls)
+                rec["wall_distance"] = d
+                rec["clearance"] = d - self.radius
+            if self.exit is not None:
+                ex, ey, er = self.exit
+                rec["exit_distance"] = math.hypot(x - ex, y - ey)
+                rec["in_exit"] = rec["exit_distance"] <= er
+            else:
+                rec["in_exit"] = False
+        return rec
