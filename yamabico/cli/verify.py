@@ -18,13 +18,17 @@ from rich.markup import escape
 from rich.progress import BarColumn, Progress, TaskID, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
+from yamabico.cli.propcheck import add_junit, audit, has_log_props, load_files
+from yamabico.cli.propcheck import to_json as props_json
+from yamabico.props import Property
+from yamabico.props import Report as PropsReport
 from yamabico.trace.reader import open_log
 from yamabico.verify import Report, build_graph, to_json_obj, to_junit, verify_log, write_graph
 from yamabico.verify.graph import check_suffix
 from yamabico.verify.invariants import parse_only
 
 
-def _render(report: Report, console: Console) -> None:
+def _render(report: Report, console: Console, props: PropsReport | None = None) -> None:
     table = Table(
         title=f"{escape(report.path)}: {report.events:,} events"
         + ("" if report.complete else f" (incomplete: {escape(report.problem or '?')})"),
@@ -46,6 +50,15 @@ def _render(report: Report, console: Console) -> None:
             str(r.count),
             escape(example),
         )
+    if props is not None and props.results:
+        table.columns[0].header = "invariant / property"
+        table.add_section()
+    for p in props.results if props is not None else []:
+        w = p.violations[0] if p.violations else None
+        verdict = {"pass": "[green]pass[/]", "vacuous": "[yellow]vacuous[/]"}.get(
+            p.verdict, "[bold red]FAIL[/]"
+        )
+        table.add_row(escape(p.id), verdict, str(p.count), escape(str(w or "")))
     console.print(table)
     occ = next((r for r in report.invariants if r.id == "occupancy-under-100"), None)
     if occ is not None:
@@ -63,6 +76,17 @@ def _render(report: Report, console: Console) -> None:
         else (f"[bold red]{len(report.failed)} invariant(s) failed:[/] {', '.join(report.failed)}")
     )
     console.print(verdict)
+    if props is not None and props.results:
+        vacuous = [r.id for r in props.results if r.ok and r.vacuous]
+        console.print(
+            (
+                "[green]all properties hold[/]"
+                if props.ok
+                else f"[bold red]{len(props.failed)} property(ies) failed:[/] "
+                f"{escape(', '.join(props.failed))}"
+            )
+            + (f" ({len(vacuous)} vacuous: {escape(', '.join(vacuous))})" if vacuous else "")
+        )
 
 
 @click.command("verify")
@@ -78,7 +102,19 @@ def _render(report: Report, console: Console) -> None:
     show_default=True,
     help="Sliding window of occupancy-under-100 [ms].",
 )
-@click.option("--only", metavar="ID,...", help="Report only these invariant ids.")
+@click.option("--only", metavar="ID,...", help="Report only these invariant ids or property names.")
+@click.option(
+    "--props",
+    "props_files",
+    multiple=True,
+    type=click.Path(dir_okay=False, path_type=Path),
+    help="Also check the properties of this file (repeatable; docs/properties.md).",
+)
+@click.option(
+    "--no-log-props",
+    is_flag=True,
+    help="Do not check the properties the log's own scenario carries ([[properties]]).",
+)
 @click.option("--quiet", is_flag=True, help="No progress bar.")
 @click.pass_context
 def verify_cmd(
@@ -89,6 +125,8 @@ def verify_cmd(
     window_ms: int,
     only: str | None,
     quiet: bool,
+    props_files: tuple[Path, ...],
+    no_log_props: bool,
 ) -> None:
     """Audit each LOG against the paper's rules (the 15 invariants of docs/invariants.md).
 
@@ -97,7 +135,17 @@ def verify_cmd(
       yamabico verify logs/corridor-s0.mcap
       yamabico verify logs/*.mcap --json --junit audit.xml
       yamabico verify run.mcap --only priority-dispatch,buffers-freed
+      yamabico verify run.mcap --props scenarios/props/walw.props
     """
+    file_props = load_files(props_files)
+    with_props = bool(file_props) or (
+        not no_log_props and any(has_log_props(path) for path in logs)
+    )
+    if with_props:
+        _verify_with_props(
+            ctx, logs, file_props, not no_log_props, as_json, junit, window_ms, only, quiet
+        )
+        return
     selected = parse_only(only.split(",")) if only is not None else None
     err = Console(stderr=True)
     if quiet or not err.is_terminal:
@@ -134,6 +182,63 @@ def verify_cmd(
             _render(report, console)
     sys.stdout.flush()
     if not all(r.ok for r in reports):
+        ctx.exit(1)
+
+
+def _verify_with_props(
+    ctx: click.Context,
+    logs: tuple[Path, ...],
+    file_props: list[Property],
+    log_props: bool,
+    as_json: bool,
+    junit: Path | None,
+    window_ms: int,
+    only: str | None,
+    quiet: bool,
+) -> None:
+    """``verify`` with user properties: the same outputs, a row per property added."""
+    err = Console(stderr=True)
+    pairs: list[tuple[Report, PropsReport]] = []
+    with Progress(
+        TextColumn("{task.description}"),
+        BarColumn(),
+        TextColumn("{task.completed:,.0f} events"),
+        TimeElapsedColumn(),
+        console=err,
+        transient=True,
+        disable=quiet or not err.is_terminal,
+    ) as bar:
+        for path in logs:
+            task = bar.add_task(escape(str(path)), total=None)
+
+            def show(n: int, task: TaskID = task) -> None:
+                bar.update(task, completed=n)
+
+            pairs.append(
+                audit(
+                    path,
+                    file_props,
+                    log_props=log_props,
+                    window_ms=window_ms,
+                    only=only,
+                    on_progress=show,
+                )
+            )
+    if junit is not None:
+        xml = add_junit(to_junit([r for r, _ in pairs]), [p for _, p in pairs])
+        try:
+            junit.write_bytes(xml)
+        except OSError as exc:
+            raise click.ClickException(f"cannot write {junit}: {exc.strerror}") from None
+    ok = all(r.ok and p.ok for r, p in pairs)
+    if as_json:
+        click.echo(json.dumps({"ok": ok, "logs": [props_json(r, p) for r, p in pairs]}))
+    else:
+        console = Console(highlight=False)
+        for report, preport in pairs:
+            _render(report, console, preport)
+    sys.stdout.flush()
+    if not ok:
         ctx.exit(1)
 
 

@@ -140,7 +140,7 @@ class Context:
         self.walls: list[list[float]] = []
         self.radius = 0.0
         self.exit: list[float] | None = None
-        self.last = Point(-1, 0, "", None)  # the last kernel event
+        self.last = Point(0, 0, "", None)  # the last kernel event (seq 0 before the first)
 
     def note_proc(self, ev: Proc) -> None:
         """Learn a process's name, children and servers."""
@@ -212,6 +212,8 @@ class Context:
 
     def sample(self, topic: str, t_us: int, obj: Any) -> dict[str, Any]:
         """The fields of a ``/sim/*`` sample."""
+        if isinstance(obj, msgspec.Struct):  # a sample straight from the simulator
+            obj = msgspec.to_builtins(obj)
         rec: dict[str, Any] = dict(obj) if isinstance(obj, dict) else {"value": obj}
         rec.setdefault("t", t_us)
         if topic == "/sim/world":

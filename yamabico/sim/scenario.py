@@ -17,7 +17,8 @@ Optional tables, whose defaults are the standard Yamabico 9 set-up (``ROBOT_PUS`
 ``speed``, ``start_s``, ``mode``); ``[robot] radius_m, speed_mps``; ``[sonar]
 cycle_ms, half_width_deg, max_range_m, noise_m``; ``[pus.NAME] pool_bytes,
 clock_mhz``; ``[links.A-B] per_msg_us, per_byte_us``; ``[processes.NAME] priority,
-params``; ``[[jobs]] t_s, process, data``. A
+params``; ``[[jobs]] t_s, process, data``; ``[[properties]] name, text,
+description`` (docs/properties.md). A
 scenario without a world runs a kernel-only demo: ``[kernel] demo = "relay"``.
 """
 
@@ -105,6 +106,8 @@ class Scenario:
     processes: Mapping[str, ProcessConfig] = field(default_factory=dict)
     jobs: tuple[Job, ...] = ()
     demo: str | None = None
+    #: ``[[properties]]``: (name, text, description) of each; docs/properties.md.
+    properties: tuple[tuple[str, str, str], ...] = ()
 
 
 #: The standard Yamabico 9 set-up.
@@ -144,6 +147,7 @@ _TOP = (
     "processes",
     "jobs",
     "kernel",
+    "properties",
 )
 _TABLES: dict[str, tuple[str, ...]] = {
     "run": ("duration_s", "pose_hz"),
@@ -156,6 +160,7 @@ _TABLES: dict[str, tuple[str, ...]] = {
     "link": ("per_msg_us", "per_byte_us"),
     "process": ("priority", "params"),
     "job": ("t_s", "process", "data"),
+    "property": ("name", "text", "description"),
 }
 
 
@@ -203,7 +208,29 @@ def load_text(text: str, source: str, default_name: str = "scenario") -> Scenari
     kw["links"] = _named(c, raw, "links", "link", links, _link)
     kw["processes"] = _named(c, raw, "processes", "process", procs, _process)
     kw["jobs"] = _jobs(c, raw, procs) if "jobs" in raw else jobs
+    if "properties" in raw:
+        kw["properties"] = _properties(c, raw["properties"])
     return Scenario(**kw)
+
+
+def _properties(c: Checker, rows: Any) -> tuple[tuple[str, str, str], ...]:
+    """The ``[[properties]]`` tables' shape; their text is checked by ``yamabico.props``
+    when a command uses them (``record``, ``verify``)."""
+    if not isinstance(rows, list):
+        raise c.fail(("properties",), "must be an array of tables [[properties]]")
+    out: list[tuple[str, str, str]] = []
+    for i, row in enumerate(rows):
+        key: Key = ("properties", i)
+        p = c.table(row, key, _TABLES["property"])
+        for need in ("name", "text"):
+            if need not in p:
+                raise c.fail(key, f"missing {need}")
+        name = c.string(p["name"], (*key, "name"))
+        if any(name == n for n, _, _ in out):
+            raise c.fail((*key, "name"), f"property {name!r} is given twice")
+        text = c.string(p["text"], (*key, "text"))
+        out.append((name, text, c.string(p.get("description", ""), (*key, "description"))))
+    return tuple(out)
 
 
 def _robot_part(c: Checker, raw: dict[str, Any], kw: dict[str, Any]) -> None:
