@@ -12,7 +12,7 @@ from pathlib import Path
 from typing import Any
 
 from yamabico.errors import YamabicoError
-from yamabico.props import Property, PropsChecker, load, validate
+from yamabico.props import Property, PropsChecker, Witness, load, validate
 from yamabico.props import Report as PropsReport
 from yamabico.props.scenario import from_scenario
 from yamabico.trace.events import Event
@@ -154,3 +154,39 @@ def add_junit(xml: bytes, props: Sequence[PropsReport]) -> bytes:
     ET.indent(root)
     out: bytes = ET.tostring(root, encoding="utf-8", xml_declaration=True)
     return out + b"\n"
+
+
+class Online:
+    """Properties checked while ``yamabico record`` runs (a :class:`~yamabico.sim.recording.Watch`).
+
+    With ``stop_on_violation`` the first violation stops the machine: its ``run_end``
+    reason is ``"property"``.
+    """
+
+    def __init__(self, props: Sequence[Property], *, stop_on_violation: bool) -> None:
+        self.checker = PropsChecker(props, on_violation=self._violated)
+        self.stop_on_violation = stop_on_violation
+        self.first: Witness | None = None
+        self._stop: Callable[[str], None] | None = None
+
+    def event(self, event: Event) -> None:
+        """One kernel event."""
+        self.checker.event(event)
+
+    def sample(self, topic: str, t_us: int, obj: Any) -> None:
+        """One simulator sample."""
+        self.checker.sample(topic, t_us, obj)
+
+    def attach(self, stop: Callable[[str], None]) -> None:
+        """The machine's ``stop``."""
+        self._stop = stop
+
+    def _violated(self, w: Witness) -> None:
+        if self.first is None:
+            self.first = w
+            if self.stop_on_violation and self._stop is not None:
+                self._stop("property")
+
+    def report(self) -> PropsReport:
+        """The verdicts at the end of the run."""
+        return self.checker.report()

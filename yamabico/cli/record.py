@@ -10,9 +10,11 @@ import click
 from rich.console import Console
 from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 
+from yamabico.cli.propcheck import Online, load_files
 from yamabico.errors import YamabicoError
 from yamabico.fuzz.record import record_fuzz
 from yamabico.fuzz.scenario import is_fuzz_scenario
+from yamabico.props.scenario import from_scenario
 from yamabico.sim import builtins
 from yamabico.sim.recording import Summary, record
 from yamabico.sim.scenario import Scenario
@@ -95,8 +97,28 @@ def _record_fuzz(
     help="Output file (default: logs/<name>-s<seed>.mcap).",
 )
 @click.option("--quiet", is_flag=True, help="No progress bar.")
+@click.option(
+    "--props",
+    "props_files",
+    multiple=True,
+    type=click.Path(dir_okay=False, path_type=Path),
+    help="Check the properties of this file while recording (repeatable; docs/properties.md).",
+)
+@click.option(
+    "--stop-on-violation",
+    is_flag=True,
+    help="End the run at the first property violation (run_end reason 'property').",
+)
+@click.pass_context
 def record_cmd(
-    scenario: str, seed: int, duration: float | None, output: Path | None, quiet: bool
+    ctx: click.Context,
+    scenario: str,
+    seed: int,
+    duration: float | None,
+    output: Path | None,
+    quiet: bool,
+    props_files: tuple[Path, ...],
+    stop_on_violation: bool,
 ) -> None:
     """Run SCENARIO (a built-in name or a .toml file; default: maze) and record it.
 
@@ -105,12 +127,19 @@ def record_cmd(
       yamabico record                       # the maze -> logs/maze-s0.mcap
       yamabico record l-corner --seed 3
       yamabico record my-maze.toml --duration 60 -o /tmp/run.mcap
+      yamabico record --props scenarios/props/walw.props --stop-on-violation
     """
     fuzz_text = _fuzz_scenario_text(scenario)
     if fuzz_text is not None:
+        if props_files:
+            raise YamabicoError("--props checks the paper's robot runs, not generated machines")
         _record_fuzz(scenario, fuzz_text, seed, duration, output)
         return
     sc = builtins.resolve(scenario)
+    props = load_files(props_files)
+    given = {p.name for p in props}
+    props += [p for p in from_scenario(sc.text, f"{sc.source} (scenario)") if p.name not in given]
+    watch = Online(props, stop_on_violation=stop_on_violation) if props else None
     if output is None:
         path = default_output(sc, seed)
         path.parent.mkdir(exist_ok=True)  # logs/ is where recordings go, by convention
@@ -119,7 +148,7 @@ def record_cmd(
     check_output(path)
     until = sc.duration_us if duration is None else round(duration * US)
     if quiet or not sys.stderr.isatty():
-        summary = record(sc, seed, path, duration_us=until)
+        summary = record(sc, seed, path, duration_us=until, watch=watch)
     else:
         with Progress(
             TextColumn(f"[bold]{sc.name}[/]"),
@@ -136,5 +165,20 @@ def record_cmd(
                 path,
                 duration_us=until,
                 on_progress=lambda t: bar.update(task, completed=t / US),
+                watch=watch,
             )
     print_summary(summary, f"{sc.name} (seed {seed})")
+    if watch is not None:
+        report = watch.report()
+        out = Console(soft_wrap=True, highlight=False)
+        vacuous = [r.id for r in report.results if r.ok and r.vacuous]
+        held = len(report.results) - len(report.failed)
+        out.print(
+            f"properties {held} of {len(report.results)} hold"
+            + (f" ({len(vacuous)} vacuous: {', '.join(vacuous)})" if vacuous else "")
+        )
+        for r in report.results:
+            if not r.ok:
+                out.print(f"  FAIL     {r.id}: {r.count} violation(s); first: {r.violations[0]}")
+        if not report.ok:
+            ctx.exit(1)

@@ -13,6 +13,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Protocol
 
 import msgspec
 
@@ -33,6 +34,35 @@ class Summary:
     events: int = 0
     messages: int = 0
     occupancy: dict[str, float] = field(default_factory=dict)
+
+
+class Watch(Protocol):
+    """Sees every event and sample as it is recorded (properties checked online)."""
+
+    def event(self, event: Event) -> None:
+        """One kernel event, after it is written."""
+
+    def sample(self, topic: str, t_us: int, obj: msgspec.Struct) -> None:
+        """One simulator sample, after it is written."""
+
+    def attach(self, stop: Callable[[str], None]) -> None:
+        """Be given the machine's ``stop(reason)``, to end the run early."""
+
+
+class _Watched:
+    """The sink and observer of a watched recording: write, then show the watch."""
+
+    def __init__(self, sink: CountingSink, observer: _ChannelWriter | None, watch: Watch) -> None:
+        self.sink, self.observer, self.watch = sink, observer, watch
+
+    def emit(self, event: Event) -> None:
+        self.sink.emit(event)
+        self.watch.event(event)
+
+    def sample(self, topic: str, t_us: int, obj: msgspec.Struct) -> None:
+        if self.observer is not None:
+            self.observer.sample(topic, t_us, obj)
+        self.watch.sample(topic, t_us, obj)
 
 
 class CountingSink:
@@ -65,8 +95,12 @@ def record(
     *,
     duration_us: int | None = None,
     on_progress: Callable[[int], None] | None = None,
+    watch: Watch | None = None,
 ) -> Summary:
-    """Run ``scenario`` with ``seed`` to ``duration_us`` (default: its own), writing ``path``."""
+    """Run ``scenario`` with ``seed`` to ``duration_us`` (default: its own), writing ``path``.
+
+    ``watch`` sees every event and sample as it is written, and may stop the run.
+    """
     until = scenario.duration_us if duration_us is None else duration_us
     out = Path(path)
     extra = {"duration_us": str(until), "description": scenario.description}
@@ -86,7 +120,12 @@ def record(
                 writer.add_channel(topic, schema(topic))
             observer = _ChannelWriter(writer)
         counting = CountingSink(writer)
-        run = build(scenario, seed, sink=counting, observer=observer, on_tick=on_progress)
+        if watch is None:
+            run = build(scenario, seed, sink=counting, observer=observer, on_tick=on_progress)
+        else:
+            both = _Watched(counting, observer, watch)
+            run = build(scenario, seed, sink=both, observer=both, on_tick=on_progress)
+            watch.attach(run.machine.stop)
         with interrupt_guard(lambda: run.machine.stop("interrupted")):
             reason = run.machine.run(until)
         m = run.machine
