@@ -108,22 +108,39 @@ def _check_out_dir(folder: Path) -> None:
     help="Where a counterexample is written.",
 )
 @click.option("--quiet", is_flag=True, help="No progress line and no coverage report.")
-def fuzz(examples: int, seed: int, max_events: int, out_dir: str, quiet: bool) -> None:
+@click.option(
+    "--props",
+    "props_files",
+    multiple=True,
+    type=click.Path(dir_okay=False, path_type=Path),
+    help="Also check these properties on every run (repeatable; docs/properties.md).",
+)
+def fuzz(
+    examples: int,
+    seed: int,
+    max_events: int,
+    out_dir: str,
+    quiet: bool,
+    props_files: tuple[Path, ...],
+) -> None:
     """Fuzz the kernel with generated machines; shrink and save any counterexample.
 
     \b
     Examples:
       yamabico fuzz                          # 200 machines, seed 0
       yamabico fuzz --examples 5000 --seed 7 --out /tmp/fuzz
+      yamabico fuzz --props my.props         # a property failing is a counterexample
     """
     # Imported here: Hypothesis takes a quarter of a second to load, which every
     # other command would pay at start-up.
+    from yamabico.cli.propcheck import load_files
     from yamabico.fuzz.campaign import CampaignConfig, run_campaign
     from yamabico.fuzz.counterexample import write_counterexample
     from yamabico.fuzz.scenario import process_count, total_ops
 
+    props = tuple(load_files(props_files))
     _check_out_dir(Path(out_dir))
-    config = CampaignConfig(examples=examples, seed=seed, max_events=max_events)
+    config = CampaignConfig(examples=examples, seed=seed, max_events=max_events, props=props)
     out = Console(soft_wrap=True)  # commands must stay on one line to be copied
     err = Console(stderr=True)
     if quiet or not err.is_terminal:
@@ -166,4 +183,7 @@ def fuzz(examples: int, seed: int, max_events: int, out_dir: str, quiet: bool) -
     out.print(f"scenario:       {files.scenario}", highlight=False)
     for what, command in files.commands():
         out.print(f"{what + ':':15} {command}", highlight=False, markup=False)
+    if props_files and any(f in {p.name for p in props} for f in failure.failed):
+        given = " ".join(f"--props {f}" for f in props_files)
+        out.print(f"{'properties:':15} yamabico verify {files.log} {given}", highlight=False)
     raise click.exceptions.Exit(EXIT_FAILED)

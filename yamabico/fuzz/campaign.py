@@ -21,7 +21,8 @@ in the *loaded* local modules into examples (a private mechanism, see
 :func:`_no_local_constants`), which would make ``yamabico fuzz`` and the same
 campaign under pytest, or after an unrelated edit, generate different machines.
 
-What is checked: every invariant of the verifier except the rules about
+What is checked: the user's properties, if any (``--props``), and every invariant of
+the verifier except the rules about
 *programs* rather than the kernel (:data:`PROGRAM_RULES`): a generated program
 may well keep its PU busy for the whole of a short run, which the paper asks
 programmers to avoid ("the total of each process's occupation rate should be
@@ -44,6 +45,7 @@ from yamabico.fuzz.coverage import Coverage
 from yamabico.fuzz.model import Observed, OnePuModel, observe
 from yamabico.fuzz.scenario import FuzzScenario, build_machine
 from yamabico.fuzz.strategies import GenConfig, machines
+from yamabico.props import Property, PropsChecker
 from yamabico.trace.events import Event
 from yamabico.trace.sink import ListSink
 from yamabico.verify import IDS, verify
@@ -67,6 +69,8 @@ class CampaignConfig:
     gen: GenConfig = field(default_factory=GenConfig)
     invariants: tuple[str, ...] = KERNEL_INVARIANTS
     model: bool = True  # compare one-PU runs with the reference model
+    #: User properties (docs/properties.md): one failing is a counterexample too.
+    props: tuple[Property, ...] = ()
 
 
 @dataclass(slots=True)
@@ -104,8 +108,9 @@ def run_example(
     max_events: int | None = None,
     invariants: Sequence[str] = KERNEL_INVARIANTS,
     model: bool = True,
+    props: Sequence[Property] = (),
 ) -> Outcome:
-    """Run one machine in memory and audit it."""
+    """Run one machine in memory and audit it (against ``props`` too, if given)."""
     sink = ListSink()
     failed: list[str] = []
     reasons: list[str] = []
@@ -126,6 +131,11 @@ def run_example(
             failed.append(r.id)
             first = f": {r.violations[0]}" if r.violations else ""
             reasons.append(f"{r.id}{first}")
+    if props:
+        for p in PropsChecker(props).report_after(events).results:
+            if not p.ok:
+                failed.append(p.id)
+                reasons.append(f"{p.id}: {p.violations[0]}" if p.violations else p.id)
     if model and not failed and len(scenario.pus) == 1 and not scenario.links:
         reference = OnePuModel(scenario)
         if limit is None or len(events) < limit:  # the model has no event budget
@@ -255,6 +265,7 @@ def run_campaign(
             max_events=config.max_events,
             invariants=config.invariants,
             model=config.model,
+            props=config.props,
         )
         if result.found_at is None:
             result.examples += 1
