@@ -28,6 +28,8 @@ def test_the_file_carries_the_default_blueprint(tmp_path: Path) -> None:
         "Process graph": ("Graph", "/rcs/graph"),
         "Violations": ("TextLog", "/verify/violations"),
         "Verdict": ("TextDocument", "/verify/summary"),
+        "Properties": ("StateTimeline", "/props"),
+        "Properties verdict": ("TextDocument", "/verify/properties"),
         "Motion": ("TextLog", "/world/motion"),
     }
     queries = [c["ViewContents:query"] for c in bp.values() if "ViewContents:query" in c]

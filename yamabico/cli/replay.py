@@ -31,6 +31,12 @@ def _summary(result: ReplayResult, where: str) -> str:
         else:
             text += f"; {len(report.failed)} invariant(s) failed: {', '.join(report.failed)}"
             text += f" ({result.violations} shown under /verify/violations)"
+    props = result.properties
+    if props is not None and props.results:
+        if props.ok:
+            text += f"; every property holds ({len(props.results)})"
+        else:
+            text += f"; {len(props.failed)} property(ies) failed: {', '.join(props.failed)}"
     return text
 
 
@@ -53,6 +59,14 @@ def _summary(result: ReplayResult, where: str) -> str:
     help="Sliding window of the occupancy plots [ms], as the verifier's.",
 )
 @click.option("--quiet", "-q", is_flag=True, help="Print only errors and the no-display notice.")
+@click.option(
+    "--props",
+    "props_files",
+    multiple=True,
+    type=click.Path(dir_okay=False, path_type=Path),
+    help="Show these properties' violations and pass/fail tracks (repeatable).",
+)
+@click.option("--no-log-props", is_flag=True, help="Skip the log's own [[properties]].")
 def replay_cmd(
     log: Path,
     save: Path | None,
@@ -61,6 +75,8 @@ def replay_cmd(
     no_verify: bool,
     window_ms: int,
     quiet: bool,
+    props_files: tuple[Path, ...],
+    no_log_props: bool,
 ) -> None:
     """Replay LOG in Rerun: the robot in its maze and the kernel on one clock.
 
@@ -70,11 +86,21 @@ def replay_cmd(
       yamabico replay logs/maze-s0.mcap --save maze.rrd  # then: rerun maze.rrd
       yamabico replay logs/maze-s0.mcap --serve          # web viewer on 127.0.0.1
     """
+    from yamabico.cli.propcheck import load_files
+
+    props = load_files(props_files)
     chosen = plan(log, save=save, serve=serve, connect=connect)
     try:
         if chosen.notice:
             click.echo(chosen.notice, err=True)
-        result = replay_log(log, chosen.target, check=not no_verify, window_ms=window_ms)
+        result = replay_log(
+            log,
+            chosen.target,
+            check=not no_verify,
+            window_ms=window_ms,
+            props=props,
+            log_props=not no_log_props,
+        )
         if not quiet:
             click.echo(_summary(result, chosen.target.describe()))
         if chosen.serve is not None:

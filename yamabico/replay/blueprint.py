@@ -77,6 +77,8 @@ def default_blueprint(pus: Sequence[str]) -> rrb.Blueprint:
         rrb.GraphView(name="Process graph", origin=graph.ENTITY),
         rrb.TextLogView(name="Violations", origin=violations.ENTITY),
         rrb.TextDocumentView(name="Verdict", origin=violations.SUMMARY_ENTITY),
+        rrb.StateTimelineView(name="Properties", origin="/props"),
+        rrb.TextDocumentView(name="Properties verdict", origin="/verify/properties"),
         rrb.TextLogView(name="Motion", origin="/world/motion"),
     )
     return rrb.Blueprint(

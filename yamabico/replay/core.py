@@ -21,7 +21,7 @@ from __future__ import annotations
 import functools
 import os
 import uuid
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from itertools import chain
 from typing import TYPE_CHECKING, Final
@@ -33,6 +33,8 @@ from yamabico.trace.reader import open_log
 if TYPE_CHECKING:
     import networkx as nx
 
+    from yamabico.props import Property
+    from yamabico.props import Report as PropsReport
     from yamabico.replay.sink import Target
     from yamabico.replay.timeline import ChannelMessage, Record
     from yamabico.verify import Report
@@ -56,6 +58,7 @@ class ReplayResult:
     violations: int  # rows under /verify/violations
     nodes: int
     edges: int
+    properties: PropsReport | None = None  # the user properties', if any were checked
 
 
 def recording_id(name: str, seed: str | int | None) -> str:
@@ -76,6 +79,7 @@ def replay_events(
     report_from: Callable[[], Report] | None = None,
     graph_from: Callable[[], nx.MultiDiGraph] | None = None,
     records: Iterable[Record] | None = None,
+    props_from: Callable[[], PropsReport] | None = None,
 ) -> ReplayResult:
     """Replay a run into ``target``.
 
@@ -94,6 +98,8 @@ def replay_events(
         records: the events and the messages in one stream, in the order written
             (``LogReader.records``); when given, the pass reads it instead of
             ``source()`` and ``channels``.
+        props_from: the user properties' report (docs/properties.md), if any: their
+            violations join the invariants', with a pass/fail track per property.
     """
     import rerun as rr
 
@@ -140,6 +146,12 @@ def replay_events(
         found = 0
         if report is not None:
             found = violations.log_violations(recorder, report, timeline.world.position_at)
+        props_report: PropsReport | None = None
+        if props_from is not None:
+            from yamabico.replay.properties import log_properties
+
+            props_report = props_from()
+            found += log_properties(recorder, props_report, timeline.world.position_at)
         nodes, edges = graph.log_graph(recorder, g, timeline.procs.pus)
         recorder.ensure_attached()
     finally:
@@ -159,6 +171,7 @@ def replay_events(
         violations=found,
         nodes=nodes,
         edges=edges,
+        properties=props_report,
     )
 
 
@@ -169,8 +182,13 @@ def replay_log(
     check: bool = True,
     window_ms: int = 1000,
     parallel: bool = True,
+    props: Sequence[Property] = (),
+    log_props: bool = True,
 ) -> ReplayResult:
     """Replay a recorded log; raises ``NotALogError`` when it cannot be read as one.
+
+    ``props`` (and, with ``log_props``, the properties the log's scenario carries) are
+    checked over the log after the pass and shown with the invariants' violations.
 
     With ``parallel`` a second process reads the log meanwhile, for the verifier's
     report (or, with ``check=False``, its graph); it is started before anything
@@ -195,6 +213,19 @@ def replay_log(
             else:
                 graph_from = got
         meta = log.metadata
+        every = list(props)
+        # (a cheap look first: the property language is imported only when needed)
+        if log_props and log.scenario_text and "properties" in log.scenario_text:
+            from yamabico.props.scenario import from_scenario
+
+            given = {p.name for p in every}
+            own = from_scenario(log.scenario_text, f"{os.fspath(path)} (scenario)")
+            every += [p for p in own if p.name not in given]
+        props_from: Callable[[], PropsReport] | None = None
+        if every:
+            from yamabico.props import check as check_props
+
+            props_from = functools.partial(check_props, path, every)
         return replay_events(
             log.events,
             (),
@@ -207,6 +238,7 @@ def replay_log(
             report_from=report_from,
             graph_from=graph_from,
             records=log.records(world.TOPICS),
+            props_from=props_from,
         )
     finally:
         if background is not None:
