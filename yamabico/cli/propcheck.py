@@ -5,6 +5,7 @@ table, the JSON (``"kind": "property"`` entries in ``invariants``) and the JUnit
 from __future__ import annotations
 
 import difflib
+import gc
 import os
 import xml.etree.ElementTree as ET
 from collections.abc import Callable, Iterable, Iterator, Sequence
@@ -49,26 +50,17 @@ def split_only(
     return invariants, props
 
 
-def _tee(
-    records: Iterable[Event | tuple[str, int, Any]],
-    props: PropsChecker,
-    on_progress: Callable[[int], None] | None,
-) -> Iterator[Event]:
-    """The kernel events of ``records``, each shown to ``props`` on its way; the
-    ``/sim/*`` samples go to ``props`` only."""
-    event, sample = props.event, props.sample
+def _counted(events: Iterator[Event], on_progress: Callable[[int], None] | None) -> Iterator[Event]:
+    """``events``, telling ``on_progress`` how many went by now and then."""
+    if on_progress is None:
+        yield from events
+        return
     count = 0
-    for r in records:
-        if type(r) is tuple:
-            sample(*r)
-            continue
-        event(r)  # type: ignore[arg-type]
-        count += 1
-        if on_progress is not None and not count % PROGRESS_EVERY:
+    for count, ev in enumerate(events, 1):
+        if not count % PROGRESS_EVERY:
             on_progress(count)
-        yield r  # type: ignore[misc]
-    if on_progress is not None:
-        on_progress(count)
+        yield ev
+    on_progress(count)
 
 
 def audit(
@@ -93,7 +85,16 @@ def audit(
             every = [p for p in every if p.name in prop_only]
         checker = Checker(window_ms=window_ms)
         pc = PropsChecker(every)
-        checker.feed(_tee(log.records(pc.sim_topics), pc, on_progress))
+        # The monitors make a dict per event they read, none in a cycle: with the cyclic
+        # collector on, its collections would walk the verifier's state again and again
+        # (as yamabico/replay/collector.py explains for the replay).
+        enabled = gc.isenabled()
+        gc.disable()
+        try:
+            checker.feed(_counted(pc.tee(log.records(pc.sim_topics)), on_progress))
+        finally:
+            if enabled:
+                gc.enable()
         problem = None if log.complete else log.problem
     report = checker.report(problem=problem, only=inv_only)
     if not report.complete and report.problem is None:

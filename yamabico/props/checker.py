@@ -10,7 +10,8 @@ event, with ``on_violation`` to stop the run) and the fuzzer's in-memory audit.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterable, Sequence
+from collections import deque
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from typing import Any
 
 from yamabico.props import language as L
@@ -45,6 +46,11 @@ class PropsChecker:
         self._kinds = {t for t in wanted if t in topics.KERNEL_FIELDS}
         if join:
             self._kinds.add("msg_send")
+        #: Event classes :meth:`event` must see: the read ones, ``proc`` (names) and
+        #: ``run_end`` (the end).
+        self._wanted_types = frozenset(
+            cls for cls, kind in _TAGS.items() if kind in self._kinds | {"proc", "run_end"}
+        )
         #: ``/sim/*`` channels to read from a log (``/sim/world`` for the walls).
         self.sim_topics = frozenset(
             {t for t in wanted if t in topics.SIM_FIELDS} | ({"/sim/world"} if pose else set())
@@ -60,21 +66,47 @@ class PropsChecker:
 
     def feed(self, records: Iterable[Event | tuple[str, int, Any]]) -> None:
         """Take kernel events and ``(topic, t_us, obj)`` samples, in log order."""
-        for r in records:
-            if type(r) is tuple:
-                self.sample(*r)
-            else:
-                self.event(r)  # type: ignore[arg-type]
+        deque(self.tee(records), maxlen=0)
 
-    def _clock(self, t: int, pt: Point) -> None:
-        if not self._started:
-            self._started = True
-            for m in self.monitors:
-                m.start(pt)
-        nd = self._next_deadline
-        if nd is not None and t > nd:
-            self._expire(t)
-        self._last_t = t
+    def tee(self, records: Iterable[Event | tuple[str, int, Any]]) -> Iterator[Event]:
+        """Check ``records`` and pass their kernel events on (to the verifier, in one read).
+
+        An event no property reads is only counted, and looked at for its time when a
+        deadline is due: this loop is where a log's million events go by.
+        """
+        wanted = self._wanted_types
+        event, sample = self.event, self.sample
+        skipped = 0
+        last: Event | None = None
+        for r in records:
+            cls = type(r)
+            if cls is tuple:
+                if last is not None:
+                    self.context.last_seq = last.seq
+                    last = None
+                sample(*r)  # type: ignore[misc]
+                continue
+            if cls in wanted:
+                event(r)  # type: ignore[arg-type]
+                last = None
+            else:
+                nd = self._next_deadline
+                if (nd is not None and r.t > nd) or not self._started:  # type: ignore[union-attr]
+                    event(r)  # type: ignore[arg-type]
+                    last = None
+                else:
+                    skipped += 1
+                    last = r  # type: ignore[assignment]
+            yield r  # type: ignore[misc]
+        self.events += skipped
+        if last is not None:
+            self.context.last_seq = last.seq
+            self._last_t = max(self._last_t, last.t)
+
+    def _start(self, pt: Point) -> None:
+        self._started = True
+        for m in self.monitors:
+            m.start(pt)
 
     def _expire(self, t: int) -> None:
         nxt: int | None = None
@@ -103,13 +135,21 @@ class PropsChecker:
             ctx.note_proc(ev)  # type: ignore[arg-type]
         elif kind == "run_end":
             self.t_end = ev.t_end  # type: ignore[union-attr]
-        pid = getattr(ev, "pid", None)
-        if pid is None:
-            pid = getattr(ev, "src_pid", None)
-        pt = Point(ev.seq, ev.t, ev.pu, pid)
-        ctx.last = pt
-        self._clock(ev.t, pt)
-        if kind not in self._kinds:
+        t = ev.t
+        ctx.last_seq = ev.seq
+        wanted = kind in self._kinds
+        if wanted or not self._started:
+            pid = getattr(ev, "pid", None)
+            if pid is None:
+                pid = getattr(ev, "src_pid", None)
+            pt = Point(ev.seq, t, ev.pu, pid)
+            if not self._started:
+                self._start(pt)
+        nd = self._next_deadline
+        if nd is not None and t > nd:
+            self._expire(t)
+        self._last_t = t
+        if not wanted:
             return
         rec = ctx.kernel(ev)
         ms = self._by_topic.get(kind)
@@ -121,8 +161,13 @@ class PropsChecker:
         if topic not in self.sim_topics:
             return
         ctx = self.context
-        pt = Point(ctx.last.seq, t_us, "sim", None)
-        self._clock(t_us, pt)
+        pt = Point(ctx.last_seq, t_us, "sim", None)
+        if not self._started:
+            self._start(pt)
+        nd = self._next_deadline
+        if nd is not None and t_us > nd:
+            self._expire(t_us)
+        self._last_t = t_us
         rec = ctx.sample(topic, t_us, obj)
         ms = self._by_topic.get(topic)
         if ms:

@@ -157,12 +157,32 @@ def _value(e: L.Expr, ctx: _Ctx) -> str:
     return f"(True if ({_bool(e, ctx)}) else False)"
 
 
+def _direct_equality(e: L.Compare, ctx: _Ctx) -> str | None:
+    """``field = "text"`` (or ``!=``) as a plain comparison, the common case made fast.
+
+    A string equals only an equal string, so ``==`` against a string constant means the
+    same as :func:`_eq` (a missing value, ``_M``, equals nothing).
+    """
+    if e.op not in ("=", "!=") or not isinstance(e.right, L.Const):
+        return None
+    if not isinstance(e.right.value, str) or not isinstance(e.left, L.Ref):
+        return None
+    left = _value(e.left, ctx)
+    const = _value(e.right, ctx)
+    if e.op == "=":
+        return f"({left} == {const})"
+    return f"((_x := {left}) is not _M and _x != {const})"
+
+
 def _bool(e: L.Expr, ctx: _Ctx) -> str:
     if isinstance(e, L.Logic):
         return "(" + f" {e.op} ".join(_bool(i, ctx) for i in e.items) + ")"
     if isinstance(e, L.Not):
         return f"(not {_bool(e.item, ctx)})"
     if isinstance(e, L.Compare):
+        fast = _direct_equality(e, ctx)
+        if fast is not None:
+            return fast
         return f"{_CMP[e.op]}({_value(e.left, ctx)}, {_value(e.right, ctx)})"
     if isinstance(e, L.InSet):
         items = ", ".join(_value(i, ctx) for i in e.items)

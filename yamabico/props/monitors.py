@@ -41,7 +41,12 @@ def fmt_us(us: int) -> str:
 
 
 def _matches(ms: tuple[Matcher, ...], topic: str, rec: Rec, bound: Rec | None) -> bool:
-    return any(m.topic == topic and (m.pred is None or m.pred(rec, bound)) for m in ms)
+    for m in ms:  # a loop, not any(): this is the hot path
+        if m.topic == topic:
+            pred = m.pred
+            if pred is None or pred(rec, bound):
+                return True
+    return False
 
 
 def _key(rec: Rec, fields: tuple[tuple[str, ...], ...]) -> tuple[Any, ...]:

@@ -33,7 +33,6 @@ from typing import Any, Final
 import msgspec
 
 from yamabico.props import messages
-from yamabico.props.report import Point
 from yamabico.trace.events import KINDS, Event, MsgSend, Proc
 
 _COMMON_DERIVED: Final = ("kind", "process", "name")
@@ -140,7 +139,7 @@ class Context:
         self.walls: list[list[float]] = []
         self.radius = 0.0
         self.exit: list[float] | None = None
-        self.last = Point(0, 0, "", None)  # the last kernel event (seq 0 before the first)
+        self.last_seq = 0  # of the last kernel event (0 before the first)
 
     def note_proc(self, ev: Proc) -> None:
         """Learn a process's name, children and servers."""
