@@ -37,6 +37,8 @@ class PropsChecker:
         for m in self.monitors:
             for topic in sorted(m.topics):
                 self._by_topic.setdefault(topic, []).append(m)
+        self._index = {topic: _Index(topic, ms) for topic, ms in self._by_topic.items()}
+        self._seen: set[str] = set()
         fields = {f for p in props for f in referenced_fields(p)}
         wanted = set(self._by_topic)
         join = bool(wanted & (topics.MESSAGE_KINDS - {"msg_send"}))
@@ -106,7 +108,10 @@ class PropsChecker:
     def _start(self, pt: Point) -> None:
         self._started = True
         for m in self.monitors:
-            m.start(pt)
+            m.start(pt)  # a scope that opens here may set a deadline (some E within T)
+            d = m.next_deadline
+            if d is not None and (self._next_deadline is None or d < self._next_deadline):
+                self._next_deadline = d
 
     def _expire(self, t: int) -> None:
         nxt: int | None = None
@@ -152,9 +157,10 @@ class PropsChecker:
         if not wanted:
             return
         rec = ctx.kernel(ev)
-        ms = self._by_topic.get(kind)
-        if ms:
-            self._dispatch(ms, kind, rec, pt)
+        self._seen.add(kind)
+        index = self._index.get(kind)
+        if index is not None:
+            self._dispatch(index.select(rec), kind, rec, pt)
 
     def sample(self, topic: str, t_us: int, obj: Any) -> None:
         """One ``/sim/*`` sample recorded at ``t_us``."""
@@ -169,9 +175,10 @@ class PropsChecker:
             self._expire(t_us)
         self._last_t = t_us
         rec = ctx.sample(topic, t_us, obj)
-        ms = self._by_topic.get(topic)
-        if ms:
-            self._dispatch(ms, topic, rec, pt)
+        self._seen.add(topic)
+        index = self._index.get(topic)
+        if index is not None:
+            self._dispatch(index.select(rec), topic, rec, pt)
 
     def report_after(self, records: Iterable[Event | tuple[str, int, Any]]) -> Report:
         """Feed ``records``, then :meth:`report`."""
@@ -184,7 +191,47 @@ class PropsChecker:
         """The verdicts; ``complete`` defaults to whether ``run_end`` was seen."""
         whole = self.t_end is not None if complete is None else complete
         t_end = self.t_end if self.t_end is not None else self._last_t
-        results = [m.finish(t_end, whole) for m in self.monitors]
+        seen = frozenset(self._seen)
+        results = [m.finish(t_end, whole, seen) for m in self.monitors]
         if not whole and problem is None:
             problem = "the log does not end with run_end"
         return Report(results, self.events, whole, problem)
+
+
+class _Index:
+    """Which monitors of one topic an event can concern, by the values it has.
+
+    A monitor whose every event on the topic requires some ``field = "text"`` (a
+    ``dst_name = "CD"``) is shown only the events with such a value; the others see
+    every event of the topic. The monitors come back in their order, each once.
+    """
+
+    def __init__(self, topic: str, monitors: list[Monitor]) -> None:
+        self.always: list[Monitor] = []
+        self.by_value: dict[tuple[str, str], list[Monitor]] = {}
+        self.order = {id(m): i for i, m in enumerate(monitors)}
+        fields: list[str] = []
+        for m in monitors:
+            keys = [r.key for r in m.roles() if r.topic == topic]
+            if not keys or any(k is None for k in keys):
+                self.always.append(m)
+                continue
+            for key in dict.fromkeys(k for k in keys if k is not None):
+                self.by_value.setdefault(key, []).append(m)
+                if key[0] not in fields:
+                    fields.append(key[0])
+        self.fields = tuple(fields)
+
+    def select(self, rec: dict[str, Any]) -> list[Monitor]:
+        """The monitors to show ``rec``."""
+        found: list[Monitor] = []
+        for f in self.fields:
+            value = rec.get(f)
+            if isinstance(value, str):
+                found.extend(self.by_value.get((f, value), ()))
+        if not found:
+            return self.always
+        if self.always or len(found) > 1:
+            unique = {id(m): m for m in (*self.always, *found)}
+            return sorted(unique.values(), key=lambda m: self.order[id(m)])
+        return found

@@ -210,6 +210,9 @@ class Matcher:
     uses_bound: bool  # the predicate reads the bound alias
     bound_fields: frozenset[tuple[str, ...]]  # the fields of the bound event it reads
     own_fields: frozenset[tuple[str, ...]]  # the fields of its own event it reads
+    #: ``(field, "text")`` when the predicate requires ``field = "text"`` (a top-level
+    #: conjunct): the checker hands the monitor only events with that value.
+    key: tuple[str, str] | None = None
 
 
 def compile_events(
@@ -247,9 +250,27 @@ def compile_events(
                 bool(ctx.bound_fields),
                 frozenset(ctx.bound_fields),
                 frozenset(ctx.own_fields),
+                _required(ev.pred),
             )
         )
     return tuple(out)
+
+
+def _required(e: L.Expr) -> tuple[str, str] | None:
+    """A ``field = "text"`` the predicate cannot be true without, if there is one."""
+    items = e.items if isinstance(e, L.Logic) and e.op == "and" else (e,)
+    for item in items:
+        if (
+            isinstance(item, L.Compare)
+            and item.op == "="
+            and isinstance(item.left, L.Ref)
+            and item.left.alias is None
+            and len(item.left.path) == 1
+            and isinstance(item.right, L.Const)
+            and isinstance(item.right.value, str)
+        ):
+            return item.left.path[0], item.right.value
+    return None
 
 
 def referenced_fields(prop: L.Property) -> set[tuple[str, str]]:

@@ -295,8 +295,19 @@ class Monitor:
             )
         self._set_deadline()
 
-    def finish(self, t_end: int, complete: bool) -> PropertyResult:
-        """The log ended at ``t_end``; ``complete``: it ends with ``run_end``."""
+    def roles(self) -> tuple[Matcher, ...]:
+        """Every matcher of the property: scope and pattern events."""
+        return (*self.activator, *self.terminator, *self.binder, *self.other)
+
+    def finish(
+        self, t_end: int, complete: bool, seen: frozenset[str] | None = None
+    ) -> PropertyResult:
+        """The log ended at ``t_end``; ``complete``: it ends with ``run_end``.
+
+        ``seen``: the topics the log had (for the vacuity of ``no`` and ``at most``,
+        which are triggered by their topic occurring at all); by default, the topics
+        this monitor was shown in its scope.
+        """
         self.expire(t_end)
         if self.open:
             if self.kind == L.EXISTENCE and not self.found and not self.done:
@@ -321,6 +332,8 @@ class Monitor:
                 self.pending.clear()
         r = self.result
         trigger_seen = self.triggered or self.kind == L.EXISTENCE
+        if seen is not None and self.kind in (L.ABSENCE, L.BOUNDED):
+            trigger_seen = any(m.topic in seen for m in self.binder)
         r.vacuous = r.count == 0 and not (self.opened and trigger_seen)
         r.details["scope_opened"] = self.opened
         return r

@@ -111,12 +111,27 @@ def check_field(topic: str, path: tuple[str, ...]) -> str | None:
     return f"{topic}'s field {top!r} has no sub-field {'.'.join(path[1:])!r}"
 
 
-def _segment_distance(px: float, py: float, wall: list[float]) -> float:
-    x1, y1, x2, y2 = wall
+Segment = tuple[float, float, float, float, float]  # x1, y1, dx, dy, 1 / length^2
+
+
+def _segment(wall: list[float]) -> Segment:
+    x1, y1, x2, y2 = (float(v) for v in wall)
     dx, dy = x2 - x1, y2 - y1
     span = dx * dx + dy * dy
-    u = 0.0 if span == 0.0 else max(0.0, min(1.0, ((px - x1) * dx + (py - y1) * dy) / span))
-    return math.hypot(px - (x1 + u * dx), py - (y1 + u * dy))
+    return (x1, y1, dx, dy, 0.0 if span == 0.0 else 1.0 / span)
+
+
+def nearest_wall(px: float, py: float, walls: list[Segment]) -> float:
+    """The exact distance from ``(px, py)`` to the nearest wall segment [m]."""
+    best = math.inf
+    for x1, y1, dx, dy, inv in walls:  # one loop, no calls: once per pose sample
+        u = ((px - x1) * dx + (py - y1) * dy) * inv
+        u = 0.0 if u < 0.0 else 1.0 if u > 1.0 else u
+        ex, ey = px - x1 - u * dx, py - y1 - u * dy
+        d2 = ex * ex + ey * ey
+        if d2 < best:
+            best = d2
+    return math.sqrt(best)
 
 
 class Context:
@@ -136,7 +151,7 @@ class Context:
         self.children: dict[tuple[str, int], frozenset[tuple[str, int]]] = {}
         self.servers: dict[tuple[str, int], frozenset[tuple[str, int]]] = {}
         self.messages: dict[int, dict[str, Any]] = {}
-        self.walls: list[list[float]] = []
+        self.walls: list[Segment] = []
         self.radius = 0.0
         self.exit: list[float] | None = None
         self.last_seq = 0  # of the last kernel event (0 before the first)
@@ -216,7 +231,9 @@ class Context:
         rec: dict[str, Any] = dict(obj) if isinstance(obj, dict) else {"value": obj}
         rec.setdefault("t", t_us)
         if topic == "/sim/world":
-            self.walls = [w for w in rec.get("walls", []) if isinstance(w, list) and len(w) == 4]
+            self.walls = [
+                _segment(w) for w in rec.get("walls", []) if isinstance(w, list) and len(w) == 4
+            ]
             self.radius = float(rec.get("robot_radius", 0.0) or 0.0)
             ex = rec.get("exit")
             self.exit = ex if isinstance(ex, list) and len(ex) == 3 else None
@@ -224,7 +241,7 @@ class Context:
         elif topic == "/sim/pose" and self.pose_derived:
             x, y = float(rec.get("x", 0.0)), float(rec.get("y", 0.0))
             if self.walls:
-                d = min(_segment_distance(x, y, w) for w in self.walls)
+                d = nearest_wall(x, y, self.walls)
                 rec["wall_distance"] = d
                 rec["clearance"] = d - self.radius
             if self.exit is not None:
