@@ -8,7 +8,7 @@ import difflib
 import gc
 import os
 import xml.etree.ElementTree as ET
-from collections.abc import Callable, Iterable, Iterator, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -50,19 +50,6 @@ def split_only(
     return invariants, props
 
 
-def _counted(events: Iterator[Event], on_progress: Callable[[int], None] | None) -> Iterator[Event]:
-    """``events``, telling ``on_progress`` how many went by now and then."""
-    if on_progress is None:
-        yield from events
-        return
-    count = 0
-    for count, ev in enumerate(events, 1):
-        if not count % PROGRESS_EVERY:
-            on_progress(count)
-        yield ev
-    on_progress(count)
-
-
 def audit(
     path: str | os.PathLike[str],
     props: Sequence[Property],
@@ -91,7 +78,17 @@ def audit(
         enabled = gc.isenabled()
         gc.disable()
         try:
-            checker.feed(_counted(pc.tee(log.records(pc.sim_topics)), on_progress))
+            count = 0
+            for batch in log.record_batches(pc.sim_topics):
+                pc.feed(batch)
+                events = [r for r in batch if type(r) is not tuple] if pc.sim_topics else batch
+                checker.feed(events)  # type: ignore[arg-type]
+                if on_progress is not None:
+                    before, count = count, count + len(events)
+                    if count // PROGRESS_EVERY != before // PROGRESS_EVERY:
+                        on_progress(count)
+            if on_progress is not None:
+                on_progress(count)
         finally:
             if enabled:
                 gc.enable()

@@ -164,6 +164,13 @@ class LogReader:
         # generator switch per record.
         return chain.from_iterable(self._record_lists(wanted))
 
+    def record_batches(
+        self, topics: Iterable[str] | None = None
+    ) -> Iterator[list[Event | tuple[str, int, Any]]]:
+        """The records of :meth:`records`, a list at a time (one per chunk), for a
+        consumer that takes lists (as :meth:`event_batches` is to :meth:`events`)."""
+        return self._record_lists(None if topics is None else frozenset(topics))
+
     def _record_lists(
         self, wanted: frozenset[str] | None
     ) -> Iterator[list[Event | tuple[str, int, Any]]]:
