@@ -21,6 +21,7 @@ from yamabico.errors import YamabicoError
 from yamabico.trace.events import KINDS
 
 if TYPE_CHECKING:
+    from yamabico.props import Property
     from yamabico.fuzz.campaign import CampaignResult
     from yamabico.fuzz.campaign import Progress as CampaignProgress
 

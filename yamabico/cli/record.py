@@ -10,11 +10,9 @@ import click
 from rich.console import Console
 from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 
-from yamabico.cli.propcheck import Online, load_files
 from yamabico.errors import YamabicoError
 from yamabico.fuzz.record import record_fuzz
 from yamabico.fuzz.scenario import is_fuzz_scenario
-from yamabico.props.scenario import from_scenario
 from yamabico.sim import builtins
 from yamabico.sim.recording import Summary, record
 from yamabico.sim.scenario import Scenario
@@ -136,10 +134,16 @@ def record_cmd(
         _record_fuzz(scenario, fuzz_text, seed, duration, output)
         return
     sc = builtins.resolve(scenario)
-    props = load_files(props_files)
-    given = {p.name for p in props}
-    props += [p for p in from_scenario(sc.text, f"{sc.source} (scenario)") if p.name not in given]
-    watch = Online(props, stop_on_violation=stop_on_violation) if props else None
+    watch = None
+    if props_files or sc.properties:  # the property language is imported only then
+        from yamabico.cli.propcheck import Online, load_files
+        from yamabico.props.scenario import from_scenario
+
+        props = load_files(props_files)
+        given = {p.name for p in props}
+        own = from_scenario(sc.text, f"{sc.source} (scenario)")
+        props += [p for p in own if p.name not in given]
+        watch = Online(props, stop_on_violation=stop_on_violation) if props else None
     if output is None:
         path = default_output(sc, seed)
         path.parent.mkdir(exist_ok=True)  # logs/ is where recordings go, by convention

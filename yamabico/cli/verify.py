@@ -11,6 +11,7 @@ from __future__ import annotations
 import json
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import click
 from rich.console import Console
@@ -18,14 +19,22 @@ from rich.markup import escape
 from rich.progress import BarColumn, Progress, TaskID, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
-from yamabico.cli.propcheck import add_junit, audit, has_log_props, load_files
-from yamabico.cli.propcheck import to_json as props_json
-from yamabico.props import Property
-from yamabico.props import Report as PropsReport
 from yamabico.trace.reader import open_log
 from yamabico.verify import Report, build_graph, to_json_obj, to_junit, verify_log, write_graph
 from yamabico.verify.graph import check_suffix
 from yamabico.verify.invariants import parse_only
+
+if TYPE_CHECKING:
+    from yamabico.props import Property
+    from yamabico.props import Report as PropsReport
+
+
+def _mentions_properties(path: Path) -> bool:
+    """Whether the log's scenario may carry ``[[properties]]`` (a cheap look: the
+    property language is imported only for a log that may need it)."""
+    with open_log(path) as log:
+        text = log.scenario_text
+    return bool(text and "properties" in text)
 
 
 def _render(report: Report, console: Console, props: PropsReport | None = None) -> None:
@@ -137,10 +146,14 @@ def verify_cmd(
       yamabico verify run.mcap --only priority-dispatch,buffers-freed
       yamabico verify run.mcap --props scenarios/props/walw.props
     """
-    file_props = load_files(props_files)
-    with_props = bool(file_props) or (
-        not no_log_props and any(has_log_props(path) for path in logs)
-    )
+    maybe = not no_log_props and any(_mentions_properties(path) for path in logs)
+    if props_files or maybe:
+        from yamabico.cli.propcheck import has_log_props, load_files
+
+        file_props = load_files(props_files)
+        with_props = bool(file_props) or (maybe and any(has_log_props(path) for path in logs))
+    else:
+        file_props, with_props = [], False
     if with_props:
         _verify_with_props(
             ctx, logs, file_props, not no_log_props, as_json, junit, window_ms, only, quiet
@@ -197,6 +210,9 @@ def _verify_with_props(
     quiet: bool,
 ) -> None:
     """``verify`` with user properties: the same outputs, a row per property added."""
+    from yamabico.cli.propcheck import add_junit, audit
+    from yamabico.cli.propcheck import to_json as props_json
+
     err = Console(stderr=True)
     pairs: list[tuple[Report, PropsReport]] = []
     with Progress(

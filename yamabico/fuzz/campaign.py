@@ -37,7 +37,7 @@ import importlib
 import time
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
-from typing import Any, Final
+from typing import TYPE_CHECKING, Any, Final
 
 from hypothesis import HealthCheck, Phase, Verbosity, given, seed, settings
 
@@ -45,10 +45,12 @@ from yamabico.fuzz.coverage import Coverage
 from yamabico.fuzz.model import Observed, OnePuModel, observe
 from yamabico.fuzz.scenario import FuzzScenario, build_machine
 from yamabico.fuzz.strategies import GenConfig, machines
-from yamabico.props import Property, PropsChecker
 from yamabico.trace.events import Event
 from yamabico.trace.sink import ListSink
 from yamabico.verify import IDS, verify
+
+if TYPE_CHECKING:
+    from yamabico.props import Property
 
 #: Invariants about how programs are written, not about the kernel: not failures here.
 PROGRAM_RULES: Final = ("occupancy-under-100",)
@@ -132,6 +134,8 @@ def run_example(
             first = f": {r.violations[0]}" if r.violations else ""
             reasons.append(f"{r.id}{first}")
     if props:
+        from yamabico.props import PropsChecker
+
         for p in PropsChecker(props).report_after(events).results:
             if not p.ok:
                 failed.append(p.id)
