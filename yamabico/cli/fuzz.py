@@ -21,9 +21,9 @@ from yamabico.errors import YamabicoError
 from yamabico.trace.events import KINDS
 
 if TYPE_CHECKING:
-    from yamabico.props import Property
     from yamabico.fuzz.campaign import CampaignResult
     from yamabico.fuzz.campaign import Progress as CampaignProgress
+    from yamabico.props import Property
 
 EXIT_OK = 0
 EXIT_FAILED = 1
@@ -134,12 +134,15 @@ def fuzz(
     """
     # Imported here: Hypothesis takes a quarter of a second to load, which every
     # other command would pay at start-up.
-    from yamabico.cli.propcheck import load_files
     from yamabico.fuzz.campaign import CampaignConfig, run_campaign
     from yamabico.fuzz.counterexample import write_counterexample
     from yamabico.fuzz.scenario import process_count, total_ops
 
-    props = tuple(load_files(props_files))
+    props: tuple[Property, ...] = ()
+    if props_files:  # the property language is imported only then
+        from yamabico.cli.propcheck import load_files
+
+        props = tuple(load_files(props_files))
     _check_out_dir(Path(out_dir))
     config = CampaignConfig(examples=examples, seed=seed, max_events=max_events, props=props)
     out = Console(soft_wrap=True)  # commands must stay on one line to be copied
