@@ -52,6 +52,9 @@ def _summary(result: ReplayResult, where: str) -> str:
 @click.option("--connect", metavar="URL", help="Stream to a running viewer (URL or port).")
 @click.option("--no-verify", is_flag=True, help="Do not audit the log (no /verify/violations).")
 @click.option(
+    "--timing", is_flag=True, help="Add each process's response-time track (docs/timing.md)."
+)
+@click.option(
     "--window-ms",
     type=click.IntRange(min=1),
     default=1000,
@@ -73,6 +76,7 @@ def replay_cmd(
     serve: bool,
     connect: str | None,
     no_verify: bool,
+    timing: bool,
     window_ms: int,
     quiet: bool,
     props_files: tuple[Path, ...],
@@ -98,6 +102,7 @@ def replay_cmd(
             chosen.target,
             check=not no_verify,
             window_ms=window_ms,
+            timing=timing,
             props=props,
             log_props=not no_log_props,
         )

@@ -19,6 +19,8 @@ from rich.markup import escape
 from rich.progress import BarColumn, Progress, TaskID, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
+from yamabico.cli.timing import render as render_timing
+from yamabico.timing import timing_log
 from yamabico.trace.reader import open_log
 from yamabico.verify import Report, build_graph, to_json_obj, to_junit, verify_log, write_graph
 from yamabico.verify.graph import check_suffix
@@ -125,6 +127,12 @@ def _render(report: Report, console: Console, props: PropsReport | None = None) 
     help="Do not check the properties the log's own scenario carries ([[properties]]).",
 )
 @click.option("--quiet", is_flag=True, help="No progress bar.")
+@click.option(
+    "--timing",
+    "with_timing",
+    is_flag=True,
+    help="Also judge response times against their bounds (yamabico timing, docs/timing.md).",
+)
 @click.pass_context
 def verify_cmd(
     ctx: click.Context,
@@ -134,8 +142,9 @@ def verify_cmd(
     window_ms: int,
     only: str | None,
     quiet: bool,
-    props_files: tuple[Path, ...],
-    no_log_props: bool,
+    props_files: tuple[Path, ...] = (),
+    no_log_props: bool = False,
+    with_timing: bool = False,
 ) -> None:
     """Audit each LOG against the paper's rules (the 15 invariants of docs/invariants.md).
 
@@ -145,6 +154,7 @@ def verify_cmd(
       yamabico verify logs/*.mcap --json --junit audit.xml
       yamabico verify run.mcap --only priority-dispatch,buffers-freed
       yamabico verify run.mcap --props scenarios/props/walw.props
+      yamabico verify run.mcap --timing
     """
     maybe = not no_log_props and any(_mentions_properties(path) for path in logs)
     if props_files or maybe:
@@ -156,7 +166,16 @@ def verify_cmd(
         file_props, with_props = [], False
     if with_props:
         _verify_with_props(
-            ctx, logs, file_props, not no_log_props, as_json, junit, window_ms, only, quiet
+            ctx,
+            logs,
+            file_props,
+            not no_log_props,
+            as_json,
+            junit,
+            window_ms,
+            only,
+            quiet,
+            with_timing,
         )
         return
     selected = parse_only(only.split(",")) if only is not None else None
@@ -187,14 +206,22 @@ def verify_cmd(
             junit.write_bytes(to_junit(reports))
         except OSError as exc:
             raise click.ClickException(f"cannot write {junit}: {exc.strerror}") from None
+    timings = [timing_log(path) for path in logs] if with_timing else []
     if as_json:
-        click.echo(json.dumps(to_json_obj(reports)))
+        obj = to_json_obj(reports)
+        if with_timing:
+            obj["ok"] = obj["ok"] and all(t.ok for t in timings)
+            for entry, t in zip(obj["logs"], timings, strict=True):
+                entry["timing"] = t.to_json_obj()
+        click.echo(json.dumps(obj))
     else:
         console = Console(highlight=False)
-        for report in reports:
+        for i, report in enumerate(reports):
             _render(report, console)
+            if with_timing:
+                render_timing(timings[i], console)
     sys.stdout.flush()
-    if not all(r.ok for r in reports):
+    if not all(r.ok for r in reports) or not all(t.ok for t in timings):
         ctx.exit(1)
 
 
@@ -208,6 +235,7 @@ def _verify_with_props(
     window_ms: int,
     only: str | None,
     quiet: bool,
+    with_timing: bool,
 ) -> None:
     """``verify`` with user properties: the same outputs, a row per property added."""
     from yamabico.cli.propcheck import add_junit, audit
@@ -246,13 +274,19 @@ def _verify_with_props(
             junit.write_bytes(xml)
         except OSError as exc:
             raise click.ClickException(f"cannot write {junit}: {exc.strerror}") from None
-    ok = all(r.ok and p.ok for r, p in pairs)
+    timings = [timing_log(path) for path in logs] if with_timing else []
+    ok = all(r.ok and p.ok for r, p in pairs) and all(t.ok for t in timings)
     if as_json:
-        click.echo(json.dumps({"ok": ok, "logs": [props_json(r, p) for r, p in pairs]}))
+        entries = [props_json(r, p) for r, p in pairs]
+        for entry, t in zip(entries, timings, strict=False):
+            entry["timing"] = t.to_json_obj()
+        click.echo(json.dumps({"ok": ok, "logs": entries}))
     else:
         console = Console(highlight=False)
-        for report, preport in pairs:
+        for i, (report, preport) in enumerate(pairs):
             _render(report, console, preport)
+            if with_timing:
+                render_timing(timings[i], console)
     sys.stdout.flush()
     if not ok:
         ctx.exit(1)

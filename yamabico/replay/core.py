@@ -80,6 +80,7 @@ def replay_events(
     graph_from: Callable[[], nx.MultiDiGraph] | None = None,
     records: Iterable[Record] | None = None,
     props_from: Callable[[], PropsReport] | None = None,
+    timing: bool = False,
 ) -> ReplayResult:
     """Replay a run into ``target``.
 
@@ -100,6 +101,7 @@ def replay_events(
             ``source()`` and ``channels``.
         props_from: the user properties' report (docs/properties.md), if any: their
             violations join the invariants', with a pass/fail track per property.
+        timing: add each process's response-time track (a second read of ``source()``).
     """
     import rerun as rr
 
@@ -153,6 +155,11 @@ def replay_events(
             props_report = props_from()
             found += log_properties(recorder, props_report, timeline.world.position_at)
         nodes, edges = graph.log_graph(recorder, g, timeline.procs.pus)
+        if timing:
+            from yamabico.replay.responses import log_responses
+
+            with collector.paused():
+                log_responses(recorder, timeline.procs, audit.until_failure(source()))
         recorder.ensure_attached()
     finally:
         if recorder.attached:
@@ -184,6 +191,7 @@ def replay_log(
     parallel: bool = True,
     props: Sequence[Property] = (),
     log_props: bool = True,
+    timing: bool = False,
 ) -> ReplayResult:
     """Replay a recorded log; raises ``NotALogError`` when it cannot be read as one.
 
@@ -239,6 +247,7 @@ def replay_log(
             graph_from=graph_from,
             records=log.records(world.TOPICS),
             props_from=props_from,
+            timing=timing,
         )
     finally:
         if background is not None:

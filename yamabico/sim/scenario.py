@@ -17,8 +17,9 @@ Optional tables, whose defaults are the standard Yamabico 9 set-up (``ROBOT_PUS`
 ``speed``, ``start_s``, ``mode``); ``[robot] radius_m, speed_mps``; ``[sonar]
 cycle_ms, half_width_deg, max_range_m, noise_m``; ``[pus.NAME] pool_bytes,
 clock_mhz``; ``[links.A-B] per_msg_us, per_byte_us``; ``[processes.NAME] priority,
-params``; ``[[jobs]] t_s, process, data``; ``[[properties]] name, text,
-description`` (docs/properties.md). A
+params``; ``[[jobs]] t_s, process, data``; ``[timing.NAME]`` and ``[[timing.chains]]``
+(``yamabico timing``, docs/timing.md); ``[[properties]] name, text, description``
+(docs/properties.md). A
 scenario without a world runs a kernel-only demo: ``[kernel] demo = "relay"``.
 """
 
@@ -37,6 +38,7 @@ from yamabico.errors import ScenarioError
 from yamabico.sim.geometry import Circle
 from yamabico.sim.locomotion import ROBOT_RADIUS_M, WALK_SPEED_MPS, Pose
 from yamabico.sim.starttime import DEFAULT_START_TIME_NS, start_time_ns
+from yamabico.sim.timingtable import ChainConfig, TimingConfig, timing_table
 from yamabico.sim.tomlcheck import Checker, Key, kind
 from yamabico.sim.world import MovingObstacle, World, walls_from_lists
 
@@ -110,6 +112,8 @@ class Scenario:
     demo: str | None = None
     #: ``[[properties]]``: (name, text, description) of each; docs/properties.md.
     properties: tuple[tuple[str, str, str], ...] = ()
+    timing: Mapping[str, TimingConfig] = field(default_factory=dict)
+    chains: tuple[ChainConfig, ...] = ()
 
 
 #: The standard Yamabico 9 set-up.
@@ -150,6 +154,7 @@ _TOP = (
     "jobs",
     "kernel",
     "properties",
+    "timing",
 )
 _TABLES: dict[str, tuple[str, ...]] = {
     "run": ("duration_s", "pose_hz", "start_time"),
@@ -214,6 +219,8 @@ def load_text(text: str, source: str, default_name: str = "scenario") -> Scenari
     kw["jobs"] = _jobs(c, raw, procs) if "jobs" in raw else jobs
     if "properties" in raw:
         kw["properties"] = _properties(c, raw["properties"])
+    if "timing" in raw:
+        kw["timing"], kw["chains"] = timing_table(c, raw["timing"], kw["processes"])
     return Scenario(**kw)
 
 
