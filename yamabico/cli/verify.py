@@ -11,6 +11,7 @@ from __future__ import annotations
 import json
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import click
 from rich.console import Console
@@ -25,8 +26,20 @@ from yamabico.verify import Report, build_graph, to_json_obj, to_junit, verify_l
 from yamabico.verify.graph import check_suffix
 from yamabico.verify.invariants import parse_only
 
+if TYPE_CHECKING:
+    from yamabico.props import Property
+    from yamabico.props import Report as PropsReport
 
-def _render(report: Report, console: Console) -> None:
+
+def _mentions_properties(path: Path) -> bool:
+    """Whether the log's scenario may carry ``[[properties]]`` (a cheap look: the
+    property language is imported only for a log that may need it)."""
+    with open_log(path) as log:
+        text = log.scenario_text
+    return bool(text and "properties" in text)
+
+
+def _render(report: Report, console: Console, props: PropsReport | None = None) -> None:
     table = Table(
         title=f"{escape(report.path)}: {report.events:,} events"
         + ("" if report.complete else f" (incomplete: {escape(report.problem or '?')})"),
@@ -48,6 +61,15 @@ def _render(report: Report, console: Console) -> None:
             str(r.count),
             escape(example),
         )
+    if props is not None and props.results:
+        table.columns[0].header = "invariant / property"
+        table.add_section()
+    for p in props.results if props is not None else []:
+        w = p.violations[0] if p.violations else None
+        verdict = {"pass": "[green]pass[/]", "vacuous": "[yellow]vacuous[/]"}.get(
+            p.verdict, "[bold red]FAIL[/]"
+        )
+        table.add_row(escape(p.id), verdict, str(p.count), escape(str(w or "")))
     console.print(table)
     occ = next((r for r in report.invariants if r.id == "occupancy-under-100"), None)
     if occ is not None:
@@ -65,6 +87,17 @@ def _render(report: Report, console: Console) -> None:
         else (f"[bold red]{len(report.failed)} invariant(s) failed:[/] {', '.join(report.failed)}")
     )
     console.print(verdict)
+    if props is not None and props.results:
+        vacuous = [r.id for r in props.results if r.ok and r.vacuous]
+        console.print(
+            (
+                "[green]all properties hold[/]"
+                if props.ok
+                else f"[bold red]{len(props.failed)} property(ies) failed:[/] "
+                f"{escape(', '.join(props.failed))}"
+            )
+            + (f" ({len(vacuous)} vacuous: {escape(', '.join(vacuous))})" if vacuous else "")
+        )
 
 
 @click.command("verify")
@@ -80,7 +113,19 @@ def _render(report: Report, console: Console) -> None:
     show_default=True,
     help="Sliding window of occupancy-under-100 [ms].",
 )
-@click.option("--only", metavar="ID,...", help="Report only these invariant ids.")
+@click.option("--only", metavar="ID,...", help="Report only these invariant ids or property names.")
+@click.option(
+    "--props",
+    "props_files",
+    multiple=True,
+    type=click.Path(dir_okay=False, path_type=Path),
+    help="Also check the properties of this file (repeatable; docs/properties.md).",
+)
+@click.option(
+    "--no-log-props",
+    is_flag=True,
+    help="Do not check the properties the log's own scenario carries ([[properties]]).",
+)
 @click.option("--quiet", is_flag=True, help="No progress bar.")
 @click.option(
     "--timing",
@@ -97,6 +142,8 @@ def verify_cmd(
     window_ms: int,
     only: str | None,
     quiet: bool,
+    props_files: tuple[Path, ...] = (),
+    no_log_props: bool = False,
     with_timing: bool = False,
 ) -> None:
     """Audit each LOG against the paper's rules (the 15 invariants of docs/invariants.md).
@@ -106,8 +153,31 @@ def verify_cmd(
       yamabico verify logs/corridor-s0.mcap
       yamabico verify logs/*.mcap --json --junit audit.xml
       yamabico verify run.mcap --only priority-dispatch,buffers-freed
+      yamabico verify run.mcap --props scenarios/props/walw.props
       yamabico verify run.mcap --timing
     """
+    maybe = not no_log_props and any(_mentions_properties(path) for path in logs)
+    if props_files or maybe:
+        from yamabico.cli.propcheck import has_log_props, load_files
+
+        file_props = load_files(props_files)
+        with_props = bool(file_props) or (maybe and any(has_log_props(path) for path in logs))
+    else:
+        file_props, with_props = [], False
+    if with_props:
+        _verify_with_props(
+            ctx,
+            logs,
+            file_props,
+            not no_log_props,
+            as_json,
+            junit,
+            window_ms,
+            only,
+            quiet,
+            with_timing,
+        )
+        return
     selected = parse_only(only.split(",")) if only is not None else None
     err = Console(stderr=True)
     if quiet or not err.is_terminal:
@@ -152,6 +222,73 @@ def verify_cmd(
                 render_timing(timings[i], console)
     sys.stdout.flush()
     if not all(r.ok for r in reports) or not all(t.ok for t in timings):
+        ctx.exit(1)
+
+
+def _verify_with_props(
+    ctx: click.Context,
+    logs: tuple[Path, ...],
+    file_props: list[Property],
+    log_props: bool,
+    as_json: bool,
+    junit: Path | None,
+    window_ms: int,
+    only: str | None,
+    quiet: bool,
+    with_timing: bool,
+) -> None:
+    """``verify`` with user properties: the same outputs, a row per property added."""
+    from yamabico.cli.propcheck import add_junit, audit
+    from yamabico.cli.propcheck import to_json as props_json
+
+    err = Console(stderr=True)
+    pairs: list[tuple[Report, PropsReport]] = []
+    with Progress(
+        TextColumn("{task.description}"),
+        BarColumn(),
+        TextColumn("{task.completed:,.0f} events"),
+        TimeElapsedColumn(),
+        console=err,
+        transient=True,
+        disable=quiet or not err.is_terminal,
+    ) as bar:
+        for path in logs:
+            task = bar.add_task(escape(str(path)), total=None)
+
+            def show(n: int, task: TaskID = task) -> None:
+                bar.update(task, completed=n)
+
+            pairs.append(
+                audit(
+                    path,
+                    file_props,
+                    log_props=log_props,
+                    window_ms=window_ms,
+                    only=only,
+                    on_progress=show,
+                )
+            )
+    if junit is not None:
+        xml = add_junit(to_junit([r for r, _ in pairs]), [p for _, p in pairs])
+        try:
+            junit.write_bytes(xml)
+        except OSError as exc:
+            raise click.ClickException(f"cannot write {junit}: {exc.strerror}") from None
+    timings = [timing_log(path) for path in logs] if with_timing else []
+    ok = all(r.ok and p.ok for r, p in pairs) and all(t.ok for t in timings)
+    if as_json:
+        entries = [props_json(r, p) for r, p in pairs]
+        for entry, t in zip(entries, timings, strict=False):
+            entry["timing"] = t.to_json_obj()
+        click.echo(json.dumps({"ok": ok, "logs": entries}))
+    else:
+        console = Console(highlight=False)
+        for i, (report, preport) in enumerate(pairs):
+            _render(report, console, preport)
+            if with_timing:
+                render_timing(timings[i], console)
+    sys.stdout.flush()
+    if not ok:
         ctx.exit(1)
 
 
