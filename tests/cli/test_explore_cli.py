@@ -102,3 +102,19 @@ def test_explore_refuses_a_scenario_that_replays_a_schedule(
     code, _, err = run_main(["explore", str(path)], capsys)
     assert code == 2
     assert err.startswith("error: ") and "[explore]" in err
+
+
+def test_a_property_is_checked_on_every_run(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    props = tmp_path / "quiet.props"
+    props.write_text(
+        '# id: local-never-ticks\nglobally:\n  no msg_send {src_name = "LOCAL" and key = 0}\n',
+        encoding="utf-8",
+    )
+    args = ["explore", "relay", "--props", str(props), "--out", str(tmp_path), "--json"]
+    code, out, _ = run_main(args, capsys)
+    assert code == 1, out
+    ce = json.loads(out)["counterexample"]
+    assert ce["failed"] == ["property:local-never-ticks"]
+    assert ce["deviations"] == []  # the default schedule already breaks it

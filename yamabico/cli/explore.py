@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import json
 import sys
+from pathlib import Path
 from typing import Any
 
 import click
@@ -80,6 +81,13 @@ def _summary(stats: Any, strategy: str, limits: Any) -> dict[str, Any]:
     show_default=True,
     help="Where a counterexample is written.",
 )
+@click.option(
+    "--props",
+    "props_files",
+    multiple=True,
+    type=click.Path(exists=True, dir_okay=False, path_type=Path),
+    help="A property file (docs/properties.md) checked on every run; may repeat.",
+)
 @click.option("--keep-going", is_flag=True, help="Do not stop at the first failure.")
 @click.option("--force", is_flag=True, help="Replace an existing counterexample file.")
 @click.option("--json", "as_json", is_flag=True, help="Print the summary as JSON.")
@@ -93,6 +101,7 @@ def explore_cmd(
     seed: int,
     duration: float | None,
     out_dir: str,
+    props_files: tuple[Path, ...],
     keep_going: bool,
     force: bool,
     as_json: bool,
@@ -105,6 +114,7 @@ def explore_cmd(
       yamabico explore relay
       yamabico explore maze --strategy random --max-runs 50 --duration 120
       yamabico explore my.toml --max-deviations 1 --keep-going --json
+      yamabico explore maze --props walw.props --strategy pct --max-runs 20
     """
     from yamabico.explore import Limits, dfs, sample, shrink
     from yamabico.explore.scenario import scenario_target, write_counterexample
@@ -117,7 +127,12 @@ def explore_cmd(
             "from, or remove the [explore] table"
         )
     duration_us = None if duration is None else round(duration * 1_000_000)
-    target = scenario_target(loaded, seed, duration_us)
+    props: list[Any] = []
+    if props_files:
+        from yamabico.cli.propcheck import load_files
+
+        props = load_files(props_files)
+    target = scenario_target(loaded, seed, duration_us, props)
     limits = Limits(max_deviations, max_runs, time_limit, keep_going)
     if strategy == "dfs":
         stats = dfs(target, limits)

@@ -33,6 +33,8 @@ class Target:
     name: str
     #: builds the machine for a sink, its chooser installed: (machine, until_us, max_events)
     build: Callable[[ListSink, Chooser], tuple[Machine, int, int | None]]
+    #: user properties (``yamabico.props``) checked on every run beside the invariants
+    props: Sequence[Any] = ()
 
 
 @dataclass(slots=True)
@@ -140,6 +142,11 @@ def run_once(
         return Outcome(recorder.points, sink.events, reason, "", (), pruned=True)
     report = verify(sink.events)
     failed.extend(report.failed)
+    if target.props:
+        from yamabico.props import check
+
+        held = check(sink.events, target.props)
+        failed.extend(f"property:{name}" for name in held.failed)
     faults = [e for e in sink.events if type(e) is Fault and INJECTED not in e.error]
     if faults:
         failed.append("fault")

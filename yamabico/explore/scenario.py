@@ -14,9 +14,10 @@ import hashlib
 import json
 import os
 import re
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Final
+from typing import Any, Final
 
 from yamabico.errors import YamabicoError
 from yamabico.explore.run import Target
@@ -29,14 +30,16 @@ from yamabico.trace.sink import ListSink
 SOURCE: Final = "yamabico explore"
 
 
-def scenario_target(scenario: Scenario, seed: int, duration_us: int | None = None) -> Target:
-    """The machine of a simulator scenario, for the explorer."""
+def scenario_target(
+    scenario: Scenario, seed: int, duration_us: int | None = None, props: Sequence[Any] = ()
+) -> Target:
+    """The machine of a simulator scenario, for the explorer (``props``: checked on each run)."""
     until = scenario.duration_us if duration_us is None else duration_us
 
     def make(sink: ListSink, chooser: Chooser) -> tuple[Machine, int, int | None]:
         return build(scenario, seed, sink=sink, chooser=chooser).machine, until, None
 
-    return Target(scenario.name, make)
+    return Target(scenario.name, make, props)
 
 
 def with_schedule(text: str, deviations: tuple[tuple[int, int], ...]) -> str:
