@@ -1,0 +1,155 @@
+"""Exploration throughput: kernel events and schedules per second, beside SPIN.
+
+``yamabico explore``'s dfs re-runs the machine for every schedule, so its cost is
+the kernel's: printed are transitions (kernel events, over every run) per second
+and schedules per second of CPU time (``time.process_time``) and wall time, on the
+built-in ``relay`` scenario and on a generated 3-PU machine (each process sends to
+the two others and waits for two messages, ``ROUNDS`` times: ties on every PU).
+The anchor is SPIN (Debian's ``spin``) on an equivalent Promela model of that
+3-PU machine, with its commands printed: its transitions per second from ``pan``'s
+own report (its model run for more rounds, ``--spin-rounds``, so that pan runs long
+enough to time; its rate per transition hardly depends on them).
+Goal: yamabico >= 10 % of SPIN's transitions per second.
+
+    python bench/bench_explore.py [--rounds R] [--max-runs N]
+"""
+
+from __future__ import annotations
+
+import argparse
+import re
+import shutil
+import subprocess
+import tempfile
+import time
+from collections.abc import Generator
+from pathlib import Path
+from typing import Any
+
+from yamabico.explore import Limits, Target, dfs
+from yamabico.explore.scenario import scenario_target
+from yamabico.kernel import SVC, Chooser, Context, Machine, Send, Wait
+from yamabico.sim.builtins import load
+from yamabico.trace.sink import ListSink
+
+NAMES = ("p0", "p1", "p2")
+
+PROMELA = """
+/* The 3-PU machine of bench_explore.py: each process sends to the two others and
+   receives two messages, ROUNDS times. Queues: one per receiver (its PU's). */
+#define ROUNDS %d
+chan q[3] = [6] of { byte, byte };
+proctype P(byte me) {
+  byte r = 0; byte src; byte key;
+  do
+  :: r < ROUNDS ->
+       q[(me + 1) %% 3] ! me, r;
+       q[(me + 2) %% 3] ! me, r;
+       q[me] ? src, key;
+       q[me] ? src, key;
+       r++
+  :: else -> break
+  od
+}
+init { atomic { run P(0); run P(1); run P(2) } }
+"""
+
+
+def three_pu(rounds: int) -> Target:
+    """The generated 3-PU machine, one process per PU, links between all."""
+
+    def program(ctx: Context) -> Generator[SVC, Any, None]:
+        me = NAMES.index(ctx.pu)
+        for r in range(rounds):
+            yield Send((NAMES[(me + 1) % 3], 1), bytes([r]))
+            yield Send((NAMES[(me + 2) % 3], 1), bytes([r]))
+            yield Wait()
+            yield Wait()
+        while True:
+            yield Wait()
+
+    def build(sink: ListSink, chooser: Chooser) -> tuple[Machine, int, int | None]:
+        m = Machine(sink=sink)
+        m.chooser = chooser
+        for name in NAMES:
+            m.add_pu(name)
+        for i, a in enumerate(NAMES):
+            for b in NAMES[i + 1 :]:
+                m.add_link(a, b, per_msg_us=300, per_byte_us=0)
+        for name in NAMES:
+            others = [(o, 1) for o in NAMES if o != name]
+            m.add_process(name, 1, name.upper(), program, priority=1, servers=others)
+        return m, 10_000_000, None
+
+    return Target("three-pu", build)
+
+
+def measure(target: Target, limits: Limits) -> tuple[int, int, int, float, float]:
+    """(runs, schedules, transitions, CPU s, wall s) of one dfs exploration."""
+    c0, w0 = time.process_time(), time.perf_counter()
+    stats = dfs(target, limits)
+    cpu, wall = time.process_time() - c0, time.perf_counter() - w0
+    return stats.runs, len(stats.schedules), stats.transitions, cpu, wall
+
+
+def spin(rounds: int) -> tuple[float, float, str] | None:
+    """SPIN's (transitions/s, states/s, commands) on the Promela model, or None."""
+    if shutil.which("spin") is None or shutil.which("gcc") is None:
+        return None
+    with tempfile.TemporaryDirectory() as tmp:
+        model = Path(tmp) / "three_pu.pml"
+        model.write_text(PROMELA % rounds, encoding="utf-8")
+        commands = [
+            ["spin", "-a", "three_pu.pml"],
+            ["gcc", "-O2", "-DSAFETY", "-o", "pan", "pan.c"],
+            ["./pan", "-m1000000"],
+        ]
+        out = ""
+        for cmd in commands:
+            done = subprocess.run(cmd, cwd=tmp, capture_output=True, text=True, check=True)
+            out = done.stdout
+        m_tr = re.search(r"([\d.e+]+) transitions", out)
+        m_st = re.search(r"([\d.e+]+) states, stored", out)
+        m_t = re.search(r"elapsed time ([\d.e+]+) seconds", out)
+        if not (m_tr and m_st and m_t):
+            return None
+        secs = max(float(m_t.group(1)), 1e-3)
+        shown = " && ".join(" ".join(c) for c in commands)
+        return float(m_tr.group(1)) / secs, float(m_st.group(1)) / secs, shown
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--rounds", type=int, default=3, help="rounds of the 3-PU machine")
+    ap.add_argument("--max-runs", type=int, default=400, help="runs per exploration")
+    ap.add_argument(
+        "--spin-rounds", type=int, default=40, help="rounds of SPIN's model (>= 0.2 s of pan)"
+    )
+    args = ap.parse_args()
+    limits = Limits(max_deviations=99, max_runs=args.max_runs, keep_going=True)
+    rows = [
+        ("relay (10 s)", scenario_target(load("relay"), 0), Limits(2, args.max_runs, None, True)),
+        (f"3-PU, {args.rounds} rounds", three_pu(args.rounds), limits),
+    ]
+    print(f"{'target':22} {'runs':>6} {'schedules':>9} {'events':>10} "
+          f"{'events/s cpu':>13} {'events/s wall':>13} {'sched/s cpu':>11}")  # fmt: skip
+    ours = ours_wall = 0.0
+    for name, target, lim in rows:
+        runs, scheds, events, cpu, wall = measure(target, lim)
+        rate = events / cpu
+        ours, ours_wall = rate, events / wall
+        print(f"{name:22} {runs:6} {scheds:9} {events:10,} {rate:13,.0f} "
+              f"{events / wall:13,.0f} {scheds / cpu:11,.1f}")  # fmt: skip
+    got = spin(args.spin_rounds)
+    if got is None:
+        print("SPIN: not installed (apt-get install -y spin gcc); no ratio")
+        return
+    tr_s, st_s, shown = got
+    print(f"SPIN: {shown}")
+    print(f"SPIN: {tr_s:,.0f} transitions/s, {st_s:,.0f} states/s (pan's own elapsed time)")
+    print(f"ratio: yamabico 3-PU events/s / SPIN transitions/s = {ours / tr_s:.3f} (CPU), "
+          f"{ours_wall / tr_s:.3f} (wall; pan reports wall time) (goal >= 0.10)")  # fmt: skip
+
+
+if __name__ == "__main__":
+    main()
