@@ -35,6 +35,11 @@ def _summary(stats: Any, strategy: str, limits: Any) -> dict[str, Any]:
         "failing_final_states": len(stats.failing_states),
         "failures": len(stats.failures),
         "complete": stats.complete,
+        "stopped_by": "everything"
+        if stats.complete
+        else "failure"
+        if stats.failures and not limits.keep_going
+        else "limit",
         "run_end": dict(sorted(stats.reasons.items())),
         "transitions": stats.transitions,
         "transitions_per_s": round(rate),
@@ -182,7 +187,11 @@ def explore_cmd(
 
 def _print(s: dict[str, Any]) -> None:
     bound = f"within {s['max_deviations']} deviation(s)" if s["strategy"] == "dfs" else "sampled"
-    done = "all explored" if s["complete"] else "stopped at a limit"
+    done = {
+        "everything": "all explored",
+        "failure": "stopped at the first failure",
+        "limit": "stopped at a limit",
+    }[s["stopped_by"]]
     click.echo(
         f"{s['runs']} runs ({s['strategy']}, {bound}, {done}): {s['schedules']} distinct "
         f"schedules, {s['final_states']} distinct final states, {s['pruned']} cut by sleep sets"
