@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING
 
 from yamabico.trace.events import BufAlloc, BufFree, Event
 from yamabico.verify import invariants as inv
-from yamabico.verify.state import CARRIED, PHASE_NAMES, PROCESSED, QUEUED, RECEIVED, BufState
+from yamabico.verify.state import PHASE_NAMES, PROCESSED, QUEUED, RECEIVED, BufState
 
 if TYPE_CHECKING:
     from yamabico.verify.checker import Checker
@@ -63,10 +63,11 @@ def on_buf_free(c: Checker, ev: BufFree) -> None:
                 f"buffer {ev.buf} is freed while its message {m.msg} is "
                 f"{PHASE_NAMES[m.phase]}, before its receiver took it"
             )
-        elif not b.is_dst and m.remote and m.phase < CARRIED:
+        elif not b.is_dst and m.remote and not m.carried:
+            # (whether or not a delivery came first: only a link_rx carries a message)
             why = (
                 f"source buffer {ev.buf} of message {m.msg} is freed while the message is "
-                f"{PHASE_NAMES[m.phase]}, before the link carried it"
+                f"{PHASE_NAMES[m.phase]}, before a link_rx carried it"
             )
         elif not b.is_dst and not m.remote and m.phase < QUEUED:
             why = f"buffer {ev.buf} is freed before its message {m.msg} was delivered"
@@ -93,8 +94,8 @@ def check_end(c: Checker, cutoff: int, last: Event) -> None:
                 "receiver has called wait since it took the message"
             )
         elif m.remote:
-            if m.phase < CARRIED:
-                continue  # in transit: the link has not carried it yet
+            if not m.carried:
+                continue  # in transit: no link_rx has carried it yet
             why = (
                 f"source buffer {b.buf} of message {m.msg} is still held at the end, though "
                 "the link carried the message"

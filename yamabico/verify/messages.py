@@ -111,7 +111,8 @@ def on_msg_send(c: Checker, ev: MsgSend) -> None:
     pair = c.pairs.get(key)
     if pair is None:
         pair = c.pairs[key] = Pair()
-    m = c.msgs[ev.msg] = MsgState(ev.msg, src_pu, src_pid, dst_pu, dst_pid, seq, t, pair)
+    m = MsgState(ev.msg, src_pu, src_pid, dst_pu, dst_pid, seq, t, pair, ev.buf)
+    c.msgs[ev.msg] = m
     b = c.bufs.get(ev.buf)
     if b is None:
         why = f"message {ev.msg} is sent from buffer {ev.buf}, which is not allocated"
@@ -125,6 +126,7 @@ def on_msg_send(c: Checker, ev: MsgSend) -> None:
         b.message = m
         b.is_src = True
         return
+    m.src_buf = -1  # no buffer of its own to judge a local delivery against
     c.fail(inv.BUFFERS_FREED, seq, t, ev.pu, src_pid, why)
 
 
@@ -168,12 +170,13 @@ def on_link_tx(c: Checker, ev: LinkTx) -> None:
         why = f"local message {ev.msg} (on {m.src_pu}) starts crossing link {ev.link}"
     elif m.phase != SENT:
         why = f"message {ev.msg} starts crossing a link while it is {PHASE_NAMES[m.phase]}"
-    elif ev.pu != m.src_pu or ev.to_pu != m.dst_pu:
-        why = f"message {ev.msg} from {m.src_pu} to {m.dst_pu} crosses from {ev.pu} to {ev.to_pu}"
     else:
+        # Believed even with a wrong PU field: the message is on the wire (one report).
         m.phase = ON_WIRE
         m.t = ev.t
-        return
+        if ev.pu == m.src_pu and ev.to_pu == m.dst_pu:
+            return
+        why = f"message {ev.msg} from {m.src_pu} to {m.dst_pu} crosses from {ev.pu} to {ev.to_pu}"
     c.fail(inv.EXACTLY_ONCE_DELIVERY, ev.seq, ev.t, ev.pu, None, why)
 
 
@@ -183,14 +186,20 @@ def on_link_rx(c: Checker, ev: LinkRx) -> None:
     m = _open(c, ev, "finishes crossing a link")
     if m is None:
         return
-    if m.phase != ON_WIRE:
-        why = f"message {ev.msg} finishes crossing a link while it is {PHASE_NAMES[m.phase]}"
-    elif ev.pu != m.dst_pu or ev.from_pu != m.src_pu:
-        why = f"message {ev.msg} from {m.src_pu} to {m.dst_pu} arrives on {ev.pu} from {ev.from_pu}"
+    was = m.phase
+    if m.remote and not m.carried:
+        # The link carried it, by the log, even when a field is wrong or no link_tx
+        # came first: one report, and its source buffer may then be freed.
+        m.carried = True
+        if was < CARRIED:
+            m.phase = CARRIED
+            m.t = ev.t
+        if was == ON_WIRE and ev.pu == m.dst_pu and ev.from_pu == m.src_pu:
+            return
+    if was != ON_WIRE:
+        why = f"message {ev.msg} finishes crossing a link while it is {PHASE_NAMES[was]}"
     else:
-        m.phase = CARRIED
-        m.t = ev.t
-        return
+        why = f"message {ev.msg} from {m.src_pu} to {m.dst_pu} arrives on {ev.pu} from {ev.from_pu}"
     c.fail(inv.EXACTLY_ONCE_DELIVERY, ev.seq, ev.t, ev.pu, None, why)
 
 
@@ -199,8 +208,11 @@ def on_msg_deliver(c: Checker, ev: MsgDeliver) -> None:
     seq, t, pid = ev.seq, ev.t, ev.pid
     unit = c.pus.get(ev.pu) or c.pu(ev.pu)
     unit.booted = True
+    p = unit.procs.get(pid)
     m = _open(c, ev, "is delivered")
     if m is None:
+        if p is None:
+            lookup(c, ev.pu, pid, seq, t, f"message {ev.msg}'s delivery")
         return
     fail = c.fail
     if m.phase >= QUEUED:
@@ -226,6 +238,7 @@ def on_msg_deliver(c: Checker, ev: MsgDeliver) -> None:
             f"message {ev.msg} is delivered to {_addr(ev.pu, pid)}, but it is addressed to "
             f"{_addr(m.dst_pu, m.dst_pid)}",
         )
+        m.rcv_pu, m.rcv_pid = ev.pu, pid  # the log is believed: its receiver is this one
     pair = m.pair
     if m.index > pair.delivered:
         fail(
@@ -241,7 +254,6 @@ def on_msg_deliver(c: Checker, ev: MsgDeliver) -> None:
         pair.delivered = m.index + 1
     m.phase = QUEUED
     m.t = t
-    p = unit.procs.get(pid)
     if p is None:
         lookup(c, ev.pu, pid, seq, t, f"message {ev.msg}'s delivery")
     else:
@@ -260,7 +272,13 @@ def on_msg_deliver(c: Checker, ev: MsgDeliver) -> None:
     else:
         b.message = m
         b.is_dst = True
-        return
+        if m.remote or m.src_buf in (-1, ev.buf):
+            return
+        # (then believed: this buffer holds it until processed; its send buffer is free)
+        why = (
+            f"local message {ev.msg} is queued in buffer {ev.buf}, not in buffer {m.src_buf} "
+            "it was sent from: a local message lives in one buffer"
+        )
     fail(inv.BUFFERS_FREED, seq, t, ev.pu, pid, why)
 
 
@@ -271,6 +289,8 @@ def on_msg_receive(c: Checker, ev: MsgReceive) -> None:
     unit.booted = True
     m = c.msgs.pop(ev.msg, None)
     if m is None:
+        if pid not in unit.procs:
+            lookup(c, ev.pu, pid, seq, t, f"message {ev.msg}'s receipt")
         c.fail(
             inv.EXACTLY_ONCE_DELIVERY,
             seq,
@@ -291,15 +311,16 @@ def on_msg_receive(c: Checker, ev: MsgReceive) -> None:
             pid,
             f"message {ev.msg} is received while it is {PHASE_NAMES[m.phase]}, before delivery",
         )
-    if ev.pu != m.dst_pu or pid != m.dst_pid:
+    if ev.pu != m.rcv_pu or pid != m.rcv_pid:
+        to = "addressed" if m.rcv_pu == m.dst_pu and m.rcv_pid == m.dst_pid else "delivered"
         fail(
             inv.EXACTLY_ONCE_DELIVERY,
             seq,
             t,
             ev.pu,
             pid,
-            f"message {ev.msg} is received by {_addr(ev.pu, pid)}, but it is addressed to "
-            f"{_addr(m.dst_pu, m.dst_pid)}",
+            f"message {ev.msg} is received by {_addr(ev.pu, pid)}, but it is {to} to "
+            f"{_addr(m.rcv_pu, m.rcv_pid)}",
         )
     pair = m.pair
     if m.index > pair.received:

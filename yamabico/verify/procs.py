@@ -63,6 +63,15 @@ def acting(c: Checker, p: ProcState, seq: int, t: int, what: str) -> None:
         )
 
 
+def leave_processor(unit: PUState, p: ProcState) -> None:
+    """``p`` stops running; a process dispatched before it and not taken off runs on."""
+    if unit.running is p:
+        others = unit.others
+        unit.running = others.pop() if others else None
+    elif unit.others and p in unit.others:
+        unit.others.remove(p)
+
+
 def on_proc(c: Checker, ev: Proc) -> None:
     """A process is declared."""
     unit = c.pus.get(ev.pu) or c.pu(ev.pu)
@@ -178,9 +187,8 @@ def on_state(c: Checker, ev: State) -> None:
         )
     # Leave the tracked state.
     if tracked == RUNNING:
-        if unit.running is p:
-            unit.running = None
-        p.left_running_t = t
+        leave_processor(unit, p)
+        p.left_running_t = c.now
     elif tracked == ACTIVE:
         unit.active.pop(p.pid, None)
     # Enter the new one.
@@ -195,13 +203,14 @@ def on_state(c: Checker, ev: State) -> None:
                 p.pid,
                 f"{who(p)} starts running while {who(r)} is running on {ev.pu}",
             )
+            unit.others.append(r)  # the log has not taken it off: it still runs
         unit.running = p
     elif to == ACTIVE:
         unit.active[p.pid] = p
-        if cause == "message":
+        if cause == "message" and frm == WAIT:  # (a wake-up; any other edge is illegal)
             _check_wake(c, ev, p)
     elif to == WAIT:
-        if p.wait_svc_t != t:
+        if p.wait_svc_t != c.now:
             c.fail(
                 inv.WAIT_BY_SVC,
                 seq,
@@ -237,7 +246,7 @@ def _check_wake(c: Checker, ev: State, p: ProcState) -> None:
         )
         return
     m = c.msgs.get(msg)
-    if m is None or m.dst_pu != p.pu or m.dst_pid != p.pid or m.phase != QUEUED:
+    if m is None or m.rcv_pu != p.pu or m.rcv_pid != p.pid or m.phase != QUEUED:
         c.fail(
             inv.NO_SELF_WAKE,
             ev.seq,
@@ -268,7 +277,7 @@ def on_svc(c: Checker, ev: Svc) -> None:
     if p.state != RUNNING:
         acting(c, p, ev.seq, ev.t, f"issues the {ev.svc} SVC")
     if ev.svc in WAIT_SVC_NAMES and ev.status == OK:
-        p.wait_svc_t = ev.t
+        p.wait_svc_t = c.now  # (the current instant, even if ev.t steps back)
         cur = p.current
         if cur is not None:  # "freed after the message is processed by the receiver"
             cur.phase = PROCESSED
@@ -298,9 +307,8 @@ def on_fault(c: Checker, ev: Fault) -> None:
         return
     acting(c, p, ev.seq, ev.t, "faults")
     if p.state == RUNNING:
-        if unit.running is p:
-            unit.running = None
-        p.left_running_t = ev.t
+        leave_processor(unit, p)
+        p.left_running_t = c.now
     elif p.state == ACTIVE:
         unit.active.pop(p.pid, None)
     p.state = FAULTED

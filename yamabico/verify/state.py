@@ -90,6 +90,7 @@ class PUState:
         "last_seq",
         "name",
         "occupancy",
+        "others",
         "procs",
         "running",
     )
@@ -98,6 +99,9 @@ class PUState:
         self.name = name
         self.procs: dict[int, ProcState] = {}
         self.running: ProcState | None = None
+        # Processes that still run by the log although another was dispatched after them
+        # (a single-running violation): empty in every log that keeps the rule.
+        self.others: list[ProcState] = []
         self.active: dict[int, ProcState] = {}  # pid -> process, in the order they became active
         self.booted = False  # a non-boot event has happened on this PU
         self.dirty = False  # its dispatcher state changed at the current instant
@@ -123,15 +127,19 @@ class MsgState:
     """One message from its send until it is received (longer while a buffer holds it)."""
 
     __slots__ = (
+        "carried",
         "dst_pid",
         "dst_pu",
         "index",
         "msg",
         "pair",
         "phase",
+        "rcv_pid",
+        "rcv_pu",
         "remote",
         "send_seq",
         "send_t",
+        "src_buf",
         "src_pid",
         "src_pu",
         "t",
@@ -147,13 +155,19 @@ class MsgState:
         seq: int,
         t: int,
         pair: Pair,
+        src_buf: int,
     ) -> None:
         self.msg = msg
         self.src_pu = src_pu
         self.src_pid = src_pid
         self.dst_pu = dst_pu
         self.dst_pid = dst_pid
+        # Its receiver: the addressee until a delivery names another (the log is believed).
+        self.rcv_pu = dst_pu
+        self.rcv_pid = dst_pid
         self.remote = src_pu != dst_pu
+        self.carried = False  # a link_rx carried it (inter-PU only)
+        self.src_buf = src_buf  # the buffer its msg_send names
         self.send_seq = seq
         self.send_t = t
         self.t = t  # when its phase last changed [us]
