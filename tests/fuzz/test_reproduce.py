@@ -48,11 +48,15 @@ def test_one_altered_event_diverges_at_its_seq(log: Path, tmp_path: Path) -> Non
     assert d.recorded.data != d.rerun.data
 
 
-def test_a_log_cut_short_diverges_where_it_ends(log: Path, tmp_path: Path) -> None:
+def test_a_log_that_stops_before_run_end_is_compared_up_to_where_it_ends(
+    log: Path, tmp_path: Path
+) -> None:
+    # (an incomplete log holds no more to compare: identical up to its last event)
     short = tmp_path / "short.mcap"
     rewrite_log(log, short, lambda ev: ev if ev.seq < 10 else None)
-    d = reproduce(short).divergence
-    assert d is not None and d.seq == 10 and d.recorded is None and d.rerun is not None
+    result = reproduce(short)
+    assert result.divergence is None and result.compared == 10 and result.last_seq == 9
+    assert result.cut is not None and "not run_end" in result.cut
 
 
 def test_a_log_with_events_past_the_rerun_diverges_too(log: Path, tmp_path: Path) -> None:

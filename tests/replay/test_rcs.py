@@ -5,6 +5,7 @@ from __future__ import annotations
 from datetime import timedelta
 from pathlib import Path
 
+import msgspec
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -190,3 +191,41 @@ def test_a_faulted_process_leaves_the_processor_and_shows_the_fault_level(
         (r["seq"], r["TextLog:level"][0], r["TextLog:text"][0]) for r in rrd.entity("/rcs/log")
     ]
     assert (fault.seq, "ERROR", "brain/CD fault: ZeroDivisionError: division by zero") in lines
+
+
+def test_occupancy_samples_are_bounded_by_the_events_not_the_time_span(tmp_path: Path) -> None:
+    # A run that ends after a long silence (10^9 us = 100,000 windows of 10 ms): past the
+    # first window of the silence every sample has the same value, so one per silence.
+    events = kernel_events(until_us=50_000)
+    end = events[-1]
+    assert end.t <= 50_000
+    t_end = 10**9
+    events[-1] = msgspec.structs.replace(end, t=t_end, t_end=t_end)
+    path = tmp_path / "silence.rrd"
+    replay_to(path, events, window_ms=10)
+    rows = read_rrd(path).entity("/rcs/brain/occupancy")
+    assert len(rows) < 50_000 // 1000 + 4 * SAMPLES_PER_WINDOW
+    got = [(_us(r["sim_time"]), r["Scalars:scalars"][0]) for r in rows]
+    assert got[-1][0] == t_end
+    # The samples kept are those of the full grid at their times (a few checked exactly).
+    intervals = _running_intervals(events, "brain")
+    step = 10_000 // SAMPLES_PER_WINDOW
+    for t, value in got:
+        lo = max(0, t - SAMPLES_PER_WINDOW * step) if t % step == 0 else None
+        if lo is not None:
+            assert value == pytest.approx(_busy(intervals, lo, t) / (t - lo))
+
+
+def _running_intervals(events: list[Event], pu: str) -> list[tuple[int, int]]:
+    intervals: list[tuple[int, int]] = []
+    since: int | None = None
+    for ev in events:
+        if isinstance(ev, State) and ev.pu == pu:
+            if ev.to == RUNNING:
+                since = ev.t
+            elif ev.from_ == RUNNING and since is not None:
+                intervals.append((since, ev.t))
+                since = None
+    if since is not None:
+        intervals.append((since, events[-1].t))
+    return intervals

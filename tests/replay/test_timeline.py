@@ -6,6 +6,8 @@ from collections.abc import Iterator
 from datetime import timedelta
 from pathlib import Path
 
+import pytest
+
 from tests.replay.helpers import kernel_events, read_rrd, replay_to
 from yamabico.errors import NotALogError
 from yamabico.replay import SaveTarget, replay_events
@@ -54,17 +56,13 @@ def test_the_whole_log_has_no_warning(tmp_path: Path) -> None:
     assert "WARN" not in levels
 
 
-def test_a_source_failing_midway_stops_the_pass_there_with_its_reason(tmp_path: Path) -> None:
+def test_a_source_failing_midway_is_refused_as_every_command_refuses_it(tmp_path: Path) -> None:
+    # (a cut log is replayed up to its cut; an unreadable one is bad input: exit 2)
     events = kernel_events(until_us=10_000)
 
     def failing() -> Iterator[Event]:
         yield from events[:100]
         raise NotALogError("run.mcap: the record at byte 4096 is corrupt: its CRC does not match")
 
-    path = tmp_path / "corrupt.rrd"
-    result = replay_events(failing, [], SaveTarget(path))
-    assert result.events == 100
-    assert result.problem is not None and "CRC" in result.problem
-    text = read_rrd(path).entity("/rcs/log")[-1]["TextLog:text"][0]
-    assert text.endswith("its CRC does not match")
-    assert f"seq {events[99].seq}" in text
+    with pytest.raises(NotALogError, match="CRC does not match"):
+        replay_events(failing, [], SaveTarget(tmp_path / "corrupt.rrd"))

@@ -68,7 +68,7 @@ def test_json_object_shape() -> None:
     obj = json.loads(json.dumps(to_json_obj([report])))
     assert obj["ok"] is False
     (log,) = obj["logs"]
-    assert set(log) == {"path", "ok", "complete", "problem", "events", "invariants"}
+    assert set(log) == {"path", "ok", "complete", "problem", "notes", "events", "invariants"}
     assert [r["id"] for r in log["invariants"]] == list(IDS)
     ml = log["invariants"][IDS.index("message-length")]
     assert ml["ok"] is False and ml["count"] == 1

@@ -175,6 +175,8 @@ def info(log: Path) -> None:
     """
     with open_log(log) as reader:
         summary = summarize(reader)
+    for note in reader.notes:
+        click.echo(f"note: {note}", err=True)
     console = Console(highlight=False)
     if console.is_terminal:
         render_rich(summary, console)

@@ -75,6 +75,8 @@ def replay_cmd(
         if chosen.notice:
             click.echo(chosen.notice, err=True)
         result = replay_log(log, chosen.target, check=not no_verify, window_ms=window_ms)
+        for note in result.notes:
+            click.echo(f"note: {note}", err=True)
         if not quiet:
             click.echo(_summary(result, chosen.target.describe()))
         if chosen.serve is not None:

@@ -1,8 +1,9 @@
 """``yamabico reproduce LOG``: re-run the scenario and seed a log carries; compare.
 
-Exit 0 when the re-run gives the recorded events exactly; 1 at the first
-difference, with its ``seq`` and both events side by side; 2 when the file is
-not a yamabico log or carries no scenario.
+Exit 0 when the re-run gives the recorded events exactly (for a log cut short:
+every event it holds, "identical up to seq N, where the log ends"); 1 at the
+first difference, with its ``seq`` and both events side by side; 2 when the
+file is not a yamabico log or carries no scenario.
 """
 
 from __future__ import annotations
@@ -55,6 +56,14 @@ def reproduce_cmd(log: str) -> None:
     out = Console(soft_wrap=True)
     head = f"{result.path}: scenario {result.scenario}, seed {result.seed}"
     d = result.divergence
+    if d is None and result.cut is not None:
+        upto = "" if result.last_seq is None else f" up to seq {result.last_seq}"
+        out.print(
+            f"{head}: identical{upto}, where the log ends (incomplete: {escape(result.cut)}); "
+            f"{result.compared} events compared",
+            highlight=False,
+        )
+        raise click.exceptions.Exit(EXIT_OK)
     if d is None:
         tail = " (up to its interruption)" if result.interrupted else ""
         if result.crash is not None:

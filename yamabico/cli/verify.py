@@ -121,6 +121,9 @@ def verify_cmd(
                 reports.append(
                     verify_log(path, window_ms=window_ms, only=selected, on_progress=show)
                 )
+    for report in reports:
+        for note in report.notes:
+            click.echo(f"note: {note}", err=True)
     if junit is not None:
         try:
             junit.write_bytes(to_junit(reports))
@@ -157,6 +160,8 @@ def graph_cmd(log: Path, output: Path) -> None:
     with open_log(log) as reader:
         g = build_graph(reader.events())
         problem = None if reader.complete else reader.problem
+    for note in reader.notes:
+        click.echo(f"note: {note}", err=True)
     try:
         write_graph(g, output)
     except OSError as exc:

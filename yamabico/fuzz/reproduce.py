@@ -59,6 +59,8 @@ class ReproduceResult:
     compared: int  # events compared equal
     divergence: Divergence | None
     interrupted: bool = False  # the log ends with an interrupted run_end; the prefix matched
+    cut: str | None = None  # the log is cut short (why); the events it holds matched
+    last_seq: int | None = None  # the seq of the last event compared equal
     crash: str | None = None  # the re-run raised exactly where the log ends (a kernel crash)
 
     @property
@@ -70,24 +72,30 @@ class ReproduceResult:
 class _Comparer:
     """A sink that compares every event of the re-run with the log's, in order."""
 
-    def __init__(self, recorded: Iterator[Event]) -> None:
+    def __init__(self, recorded: Iterator[Event], cut: Callable[[], str | None]) -> None:
         self.recorded = recorded
+        self.is_cut = cut  # after the last recorded event: why the log is incomplete, if it is
         self.compared = 0
+        self.last_seq: int | None = None
         self.divergence: Divergence | None = None
         self.interrupted = False
+        self.cut: str | None = None
         self.crash: str | None = None
         self.machine: Machine | None = None
 
     def emit(self, event: Event) -> None:
         """Compare one re-run event with the next recorded one."""
-        if self.divergence is not None or self.interrupted:
+        if self.divergence is not None or self.interrupted or self.cut is not None:
             return
         want = next(self.recorded, None)
         if want == event:
             self.compared += 1
+            self.last_seq = want.seq
             return
         if isinstance(want, RunEnd) and want.reason == "interrupted" and want.seq == event.seq:
             self.interrupted = True  # the recording was cut short here on purpose
+        elif want is None and (why := self.is_cut()) is not None:
+            self.cut = why  # the log ends here, cut short: it held no more to compare
         else:
             self.divergence = Divergence(event.seq, want, event)
         if self.machine is not None:
@@ -95,7 +103,7 @@ class _Comparer:
 
     def finish(self, crash: BaseException | None) -> None:
         """After the re-run: the log must end where the re-run ended."""
-        if self.divergence is not None or self.interrupted:
+        if self.divergence is not None or self.interrupted or self.cut is not None:
             return
         extra = next(self.recorded, None)
         if crash is not None:
@@ -146,6 +154,11 @@ def reproduce(path: str | os.PathLike[str]) -> ReproduceResult:
     """Re-run the log's scenario and seed and compare the events one by one."""
     with open_log(path) as log:
         text = log.scenario_text
+        if text is None and log.cut_in_head:
+            raise NoScenarioError(
+                f"{os.fspath(path)} is cut short before its first event (in or before its "
+                "scenario): it holds no scenario to re-run and no event to compare"
+            )
         if text is None:
             raise NoScenarioError(
                 f"{os.fspath(path)} carries no scenario to re-run (it was not recorded "
@@ -159,7 +172,7 @@ def reproduce(path: str | os.PathLike[str]) -> ReproduceResult:
                 f"{os.fspath(path)}: metadata seed {raw_seed!r} is not a number"
             ) from None
         rerun: Rerun = rerun_fuzz if is_fuzz_scenario(text) else rerun_simulator
-        comparer = _Comparer(log.events())
+        comparer = _Comparer(log.events(), lambda: None if log.complete else log.problem)
 
         def attach(machine: Machine) -> None:
             comparer.machine = machine
@@ -180,4 +193,6 @@ def reproduce(path: str | os.PathLike[str]) -> ReproduceResult:
             divergence=comparer.divergence,
             interrupted=comparer.interrupted,
             crash=comparer.crash,
+            cut=comparer.cut,
+            last_seq=comparer.last_seq,
         )

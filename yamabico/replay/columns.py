@@ -24,11 +24,20 @@ import numpy as np
 import pyarrow as pa  # (ships with rerun-sdk)
 import rerun as rr
 
+from yamabico.errors import YamabicoError
+
 SIM_TIME: Final = "sim_time"
 SEQ: Final = "seq"
+#: The latest virtual time Rerun's clock can hold: its durations are int64 nanoseconds
+#: (about 292 years); the trace's ``t`` is any integer.
+MAX_TIME_US: Final = (2**63 - 1) // 1000
 
 #: Builds the component columns of a batch from its value columns.
 ColumnBuilder = Callable[[list[list[Any]]], Iterable[Any]]
+
+
+class OutOfClockError(YamabicoError):
+    """An event's time (or seq) does not fit the recording's timelines."""
 
 
 class Recorder:
@@ -66,12 +75,23 @@ class Recorder:
         """Send one batch of rows of ``entity`` on both timelines."""
         self.ensure_attached()
         # (integers first, then viewed as durations: twice as fast as converting to them)
-        duration = np.asarray(t_us, dtype=np.int64).view("timedelta64[us]")
+        try:
+            stamps = np.asarray(t_us, dtype=np.int64)
+            seqs = np.asarray(seq, dtype=np.int64)
+        except OverflowError:
+            stamps = None
+        if stamps is None or (
+            len(stamps) and max(-int(stamps.min()), int(stamps.max())) > MAX_TIME_US
+        ):
+            raise OutOfClockError(
+                f"virtual time {max(t_us, key=abs)} us (seq {max(seq)}) is beyond the "
+                f"replay's clock: Rerun holds times up to {MAX_TIME_US} us (about 292 years)"
+            )
         self.rec.send_columns(
             entity,
             indexes=[
-                rr.TimeColumn(SIM_TIME, duration=duration),
-                rr.TimeColumn(SEQ, sequence=np.asarray(seq, dtype=np.int64)),
+                rr.TimeColumn(SIM_TIME, duration=stamps.view("timedelta64[us]")),
+                rr.TimeColumn(SEQ, sequence=seqs),
             ],
             columns=columns,
         )

@@ -22,7 +22,7 @@ import functools
 import os
 import uuid
 from collections.abc import Callable, Iterable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from itertools import chain
 from typing import TYPE_CHECKING, Final
 
@@ -56,6 +56,7 @@ class ReplayResult:
     violations: int  # rows under /verify/violations
     nodes: int
     edges: int
+    notes: list[str] = field(default_factory=list)  # what the log's reader worked around
 
 
 def recording_id(name: str, seed: str | int | None) -> str:
@@ -195,7 +196,7 @@ def replay_log(
             else:
                 graph_from = got
         meta = log.metadata
-        return replay_events(
+        result = replay_events(
             log.events,
             (),
             target,
@@ -208,6 +209,8 @@ def replay_log(
             graph_from=graph_from,
             records=log.records(world.TOPICS),
         )
+        result.notes = list(log.notes)
+        return result
     finally:
         if background is not None:
             background.close()

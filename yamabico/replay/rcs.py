@@ -189,9 +189,31 @@ class RcsTracks:
     # -- occupancy -----------------------------------------------------------------
 
     def sample_until(self, t_us: int, seq: int) -> None:
-        """Emit the occupancy samples due at or before ``t_us`` (``seq``: the last event)."""
+        """Emit the occupancy samples due at or before ``t_us`` (``seq``: the last event).
+
+        No event happens between the samples of one call, so each PU's busy state is
+        the same throughout: once a whole window has passed, every later sample has
+        the same value. A call emits that window's samples and the last one due, and
+        skips those in between: the samples, like the rest of the replay, are bounded
+        by the events, not by the span of virtual time (``t`` may be up to 2**64 - 1).
+        """
         step = self.step_us
         ts = self.next_sample_us
+        pus = self._pus.values()
+        steady = ts + SAMPLES_PER_WINDOW * step  # from here on, each window lies in the gap
+        last = ts + (t_us - ts) // step * step  # the last sample due
+        if last > steady + step:
+            self._sample_steps(ts, steady, seq)
+            ts = last - self._history * step
+            for pu in pus:  # the window behind ``last``, as the skipped samples left it
+                pu.history.clear()
+                pu.history.extend((x, pu.busy_at(x)) for x in range(ts, last, step))
+            ts = last
+        self.next_sample_us = self._sample_steps(ts, t_us, seq)
+
+    def _sample_steps(self, ts: int, t_us: int, seq: int) -> int:
+        """Emit a sample every step from ``ts`` up to ``t_us``; the next sample's time."""
+        step = self.step_us
         pus = self._pus.values()
         while ts <= t_us:
             for pu in pus:  # (_sample written out: it runs for every PU every step)
@@ -202,7 +224,7 @@ class RcsTracks:
                 pu.occupancy_add((ts, seq, (busy - busy0) / span if span > 0 else 0.0))
                 history.append((ts, busy))
             ts += step
-        self.next_sample_us = ts
+        return ts
 
     def finish(self, t_end_us: int, seq: int) -> None:
         """Close the run: the last samples, including one at the end time."""

@@ -17,8 +17,10 @@ all of them, the graph builder a few), so that a consumer audits the very same
 pass, in constant memory. Handing over lists rather than one event at a time
 keeps the loop free of a generator switch per event.
 
-A source that fails in the middle (a truncated or corrupt log) ends the pass
-there: what was read is replayed, and :attr:`Timeline.problem` says why it stopped.
+A log cut short ends the pass where it ends: what was read is replayed, and
+:attr:`Timeline.problem` says why it stopped. A log that cannot be read (a
+malformed event, a corrupt chunk) is refused as every command refuses it: the
+reader's :class:`~yamabico.errors.NotALogError` goes up to the caller (exit 2).
 """
 
 from __future__ import annotations
@@ -117,9 +119,6 @@ class Timeline:
                 try:
                     rec = more()
                 except StopIteration:
-                    break
-                except YamabicoError as exc:
-                    self.problem = str(exc)
                     break
                 kind = type(rec)
                 if kind is tuple:

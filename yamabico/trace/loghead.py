@@ -44,6 +44,8 @@ class LogHead:
     data_start: int  # the offset of the first record after the magic
     finished: bool  # the file ends with a footer and the magic
     events_channel_known: bool  # the summary lists /rcs/events
+    note: str | None = None  # something the reader worked around (a corrupt summary)
+    cut: bool = False  # the file ends before its first chunk (in its metadata or scenario)
 
 
 def read_head(f: BinaryIO, path: str) -> LogHead:
@@ -64,7 +66,15 @@ def read_head(f: BinaryIO, path: str) -> LogHead:
         tail = f.read(len(MAGIC) + FOOTER_BYTES)
         finished = tail[FOOTER_BYTES:] == MAGIC and tail[:9] == RECORD.pack(FOOTER, 20)
     data_start = len(MAGIC)
-    summary_topics = _summary_topics(f, path, tail, size) if finished else None
+    summary_topics: list[str] | None = None
+    note = None
+    if finished:
+        try:
+            summary_topics = _summary_topics(f, path, tail, size)
+        except NotALogError as exc:
+            # The summary only repeats what the data section holds: read that linearly,
+            # as mcap's own readers do when a summary is unusable, and say so.
+            note = f"{exc}; the summary section is ignored and the data section read linearly"
     run: dict[str, str] | None = None
     scenario_text: str | None = None
     cut = False
@@ -122,7 +132,15 @@ def read_head(f: BinaryIO, path: str) -> LogHead:
         raise NotALogError(f"{path} is not a yamabico log: it has no '{EVENTS_TOPIC}' channel")
     # (an mcap Writer leaves a channel without messages out of the data section, so a
     # summary that lists /rcs/events is what says a log without events is still ours)
-    return LogHead(run, scenario_text, data_start, finished, summary_topics is not None)
+    return LogHead(
+        run,
+        scenario_text,
+        data_start,
+        finished,
+        summary_topics is not None,
+        note,
+        cut and run is not None,
+    )
 
 
 def _summary_topics(f: BinaryIO, path: str, tail: bytes, size: int) -> list[str] | None:

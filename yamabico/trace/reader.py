@@ -29,6 +29,7 @@ Memory is bounded by one chunk (at most
 from __future__ import annotations
 
 import os
+import stat
 import struct
 from collections.abc import Iterable, Iterator
 from itertools import chain
@@ -39,7 +40,7 @@ import msgspec
 
 from yamabico.errors import NotALogError
 from yamabico.trace import events
-from yamabico.trace.events import Event, RunEnd
+from yamabico.trace.events import Event, RunEnd, Svc
 from yamabico.trace.loghead import check_length, corrupt, note_channel, read_body, read_head
 from yamabico.trace.mcapfile import (
     CHANNEL,
@@ -62,6 +63,12 @@ from yamabico.trace.writer import EVENTS_TOPIC
 
 #: The largest kernel event: the biggest real one is well under 2 KiB.
 MAX_EVENT_BYTES: Final = 2**20
+#: The deepest nesting of an event's JSON (``svc.args`` is the only free-form field; a
+#: real one is 3 deep). Deeper is malformed: every tool then stops with one line
+#: instead of running out of stack somewhere downstream.
+MAX_NESTING: Final = 64
+#: An event message this short cannot nest MAX_NESTING deep (each level costs 2 bytes).
+_SHALLOW_BYTES: Final = 2 * MAX_NESTING + MESSAGE_HEAD
 
 _decode_event = msgspec.json.Decoder(Event).decode
 _decode_any = msgspec.json.Decoder().decode
@@ -69,6 +76,34 @@ _decode_any = msgspec.json.Decoder().decode
 
 class MalformedEventError(NotALogError):
     """An event message in the log is not a valid format-1 event."""
+
+
+def nesting(obj: object) -> int:
+    """How deep lists and dicts nest in ``obj`` (a scalar: 0), without recursing."""
+    deepest = 0
+    stack = [(obj, 1)]
+    while stack:
+        item, depth = stack.pop()
+        if isinstance(item, dict):
+            item = list(item.values())
+        elif not isinstance(item, list):
+            continue
+        deepest = max(deepest, depth)
+        stack.extend((x, depth + 1) for x in item if isinstance(x, dict | list))
+    return deepest
+
+
+def _kind_of_file(mode: int) -> str:
+    """What a file that is not a regular file is, for the error message."""
+    for test, kind in (
+        (stat.S_ISFIFO, "a FIFO (named pipe)"),
+        (stat.S_ISCHR, "a character device"),
+        (stat.S_ISBLK, "a block device"),
+        (stat.S_ISSOCK, "a socket"),
+    ):
+        if test(mode):
+            return kind
+    return "a special file"
 
 
 def open_log(path: str | os.PathLike[str]) -> LogReader:
@@ -90,6 +125,10 @@ class LogReader:
         self._data_start = head.data_start
         self._finished = head.finished  # the file ends with a footer and the magic
         self._events_channel_known = head.events_channel_known  # the summary lists /rcs/events
+        #: What the reader worked around to read the log (a corrupt summary section).
+        self.notes: list[str] = [head.note] if head.note is not None else []
+        #: The file ends before its first chunk: no events, maybe no scenario either.
+        self.cut_in_head = head.cut
         self._complete: bool | None = None
         self._problem: str | None = None
         self._pass_cut: str | None = None
@@ -139,7 +178,7 @@ class LogReader:
                         continue
                     try:
                         obj = _decode_any(block[body + MESSAGE_HEAD : pos])
-                    except msgspec.DecodeError as exc:
+                    except (msgspec.DecodeError, RecursionError) as exc:
                         raise NotALogError(
                             f"{self.path}: message {sequence} on {channels[channel]} "
                             f"(chunk at byte {offset}) is not valid JSON: {exc}"
@@ -212,18 +251,33 @@ class LogReader:
                                     "it is too large",
                                 )
                             try:
-                                add(decode(block[body + MESSAGE_HEAD : pos]))
+                                e = decode(block[body + MESSAGE_HEAD : pos])
                             except msgspec.DecodeError as exc:
                                 raise self._bad_event(
                                     block, body, offset, count + len(out) - messages, str(exc)
                                 ) from None
+                            except RecursionError:
+                                e = None
+                            if e is None or (
+                                length > _SHALLOW_BYTES
+                                and type(e) is Svc
+                                and nesting(e.args) > MAX_NESTING - 1
+                            ):
+                                raise self._bad_event(
+                                    block,
+                                    body,
+                                    offset,
+                                    count + len(out) - messages,
+                                    f"it is nested more than {MAX_NESTING} levels deep",
+                                )
+                            add(e)
                             continue
                         other[channel] = other.get(channel, 0) + 1
                         if channel in selected:
                             _, sequence, log_time = unpack_fields(block, body)
                             try:
                                 obj = decode_any(block[body + MESSAGE_HEAD : pos])
-                            except msgspec.DecodeError as exc:
+                            except (msgspec.DecodeError, RecursionError) as exc:
                                 raise NotALogError(
                                     f"{self.path}: message {sequence} on {channels[channel]} "
                                     f"(chunk at byte {offset}) is not valid JSON: {exc}"
@@ -291,9 +345,16 @@ class LogReader:
 
     def _open(self) -> BinaryIO:
         path = self.path
-        if os.path.isdir(path):
-            raise NotALogError(f"{path} is a directory, not a log file")
         try:
+            mode = os.stat(path).st_mode  # (a stat never blocks; opening a FIFO does)
+            if stat.S_ISDIR(mode):
+                raise NotALogError(f"{path} is a directory, not a log file")
+            if not stat.S_ISREG(mode):
+                raise NotALogError(
+                    f"{path} is {_kind_of_file(mode)}, not a regular file: a log is read "
+                    "by seeking (its head, the summary at its end, then its events), so it "
+                    "cannot be read as a stream; save it to a file first"
+                )
             return open(path, "rb")
         except FileNotFoundError:
             raise NotALogError(f"{path}: no such file") from None

@@ -71,4 +71,5 @@ def verify_log(
     if not report.complete and report.problem is None:
         report.problem = "the log does not end with run_end"
     report.path = os.fspath(path)
+    report.notes = list(log.notes)
     return report

@@ -77,6 +77,7 @@ class Report:
     complete: bool
     problem: str | None = None  # why the log is incomplete
     path: str = "<events>"
+    notes: list[str] = field(default_factory=list)  # what the reader worked around
 
     @property
     def ok(self) -> bool:
@@ -102,6 +103,7 @@ class Report:
             "ok": self.ok,
             "complete": self.complete,
             "problem": self.problem,
+            "notes": self.notes,
             "events": self.events,
             "invariants": [r.to_dict() for r in self.invariants],
         }
