@@ -67,8 +67,11 @@ MAX_EVENT_BYTES: Final = 2**20
 #: real one is 3 deep). Deeper is malformed: every tool then stops with one line
 #: instead of running out of stack somewhere downstream.
 MAX_NESTING: Final = 64
-#: An event message this short cannot nest MAX_NESTING deep (each level costs 2 bytes).
-_SHALLOW_BYTES: Final = 2 * MAX_NESTING + MESSAGE_HEAD
+#: The shortest JSON of an svc event with empty strings, zeros and its ``args`` left out.
+_LEANEST_SVC: Final = len('{"kind":"svc","seq":0,"t":0,"pu":"","pid":0,"svc":"","status":""}')
+#: A message this short cannot hold an svc event whose args nest MAX_NESTING deep (each
+#: level costs at least 2 bytes), so the reader looks no further into it.
+_SHALLOW_BYTES: Final = MESSAGE_HEAD + _LEANEST_SVC + len(',"args":') + 2 * MAX_NESTING - 1
 
 _decode_event = msgspec.json.Decoder(Event).decode
 _decode_any = msgspec.json.Decoder().decode
@@ -219,6 +222,7 @@ class LogReader:
         unpack_record = RECORD.unpack_from
         unpack_fields = MESSAGE_FIELDS.unpack_from
         largest = MAX_EVENT_BYTES + MESSAGE_HEAD
+        shallow, deepest = _SHALLOW_BYTES, MAX_NESTING
         for offset, block in self._blocks():
             out: list[Event | tuple[str, int, Any]] = []
             add = out.append
@@ -259,9 +263,7 @@ class LogReader:
                             except RecursionError:
                                 e = None
                             if e is None or (
-                                length > _SHALLOW_BYTES
-                                and type(e) is Svc
-                                and nesting(e.args) > MAX_NESTING - 1
+                                length > shallow and type(e) is Svc and nesting(e.args) >= deepest
                             ):
                                 raise self._bad_event(
                                     block,
