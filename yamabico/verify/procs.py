@@ -187,7 +187,10 @@ def on_state(c: Checker, ev: State) -> None:
         )
     # Leave the tracked state.
     if tracked == RUNNING:
-        leave_processor(unit, p)
+        if unit.running is p and not unit.others:  # (leave_processor, inlined: the hot path)
+            unit.running = None
+        else:
+            leave_processor(unit, p)
         p.left_running_t = c.now
     elif tracked == ACTIVE:
         unit.active.pop(p.pid, None)
