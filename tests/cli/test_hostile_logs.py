@@ -21,7 +21,8 @@ from tests.verify.builder import baseline
 from yamabico.cli import main
 from yamabico.trace import events as ev
 from yamabico.trace.events import MsgSend
-from yamabico.trace.reader import MAX_NESTING, MalformedEventError, nesting, open_log
+from yamabico.trace.loghead import MAX_NESTING, nesting
+from yamabico.trace.reader import MalformedEventError, open_log
 from yamabico.trace.writer import McapWriter
 
 RUN_META = {"format_version": "1", "scenario": "hostile", "seed": "0", "yamabico_version": "0"}
@@ -194,7 +195,7 @@ def test_a_corrupt_summary_falls_back_to_the_data_section_and_says_so(
 
 def rewrite(src: Path, dst: Path, alter: Callable[[ev.Event], ev.Event] = lambda e: e) -> None:
     """Copy a log event by event through ``alter``, in small chunks (4 KiB)."""
-    reserved = ("format_version", "scenario", "seed", "yamabico_version")
+    reserved = ("format_version", "scenario", "seed", "yamabico_version", "start_time_ns")
     with open_log(src) as log:
         meta = log.metadata
         with McapWriter(
@@ -203,6 +204,7 @@ def rewrite(src: Path, dst: Path, alter: Callable[[ev.Event], ev.Event] = lambda
             scenario_text=log.scenario_text,
             seed=int(meta["seed"]),
             extra_metadata={k: v for k, v in meta.items() if k not in reserved},
+            start_time_ns=int(meta["start_time_ns"]) if "start_time_ns" in meta else None,
             chunk_size=4096,
         ) as writer:
             for event in log.events():

@@ -11,8 +11,9 @@ record, its byte offset: one line each (:class:`~yamabico.errors.NotALogError`).
 from __future__ import annotations
 
 import os
+import stat
 from dataclasses import dataclass
-from typing import BinaryIO
+from typing import BinaryIO, Final
 
 from yamabico.errors import NotALogError
 from yamabico.trace import events
@@ -33,6 +34,11 @@ from yamabico.trace.mcapfile import (
     channel_record,
 )
 from yamabico.trace.writer import EVENTS_TOPIC, METADATA_NAME, SCENARIO_ATTACHMENT
+
+#: The deepest nesting of an event's JSON (``svc.args`` is the only free-form field; a
+#: real one is 3 deep). Deeper is malformed: every tool then stops with one line
+#: instead of running out of stack somewhere downstream.
+MAX_NESTING: Final = 64
 
 
 @dataclass
@@ -210,3 +216,50 @@ def note_channel(
                 f"{path}: channel '{EVENTS_TOPIC}' is not JSON-encoded ({encoding!r})"
             )
         event_ids.add(channel)
+
+
+def open_file(path: str) -> BinaryIO:
+    """Open a log file to read; a one-line error for what cannot be one (a FIFO never blocks)."""
+    try:
+        mode = os.stat(path).st_mode  # (a stat never blocks; opening a FIFO does)
+        if stat.S_ISDIR(mode):
+            raise NotALogError(f"{path} is a directory, not a log file")
+        if not stat.S_ISREG(mode):
+            raise NotALogError(
+                f"{path} is {_kind_of_file(mode)}, not a regular file: a log is read "
+                "by seeking (its head, the summary at its end, then its events), so it "
+                "cannot be read as a stream; save it to a file first"
+            )
+        return open(path, "rb")
+    except FileNotFoundError:
+        raise NotALogError(f"{path}: no such file") from None
+    except OSError as exc:
+        raise NotALogError(f"{path}: cannot read it ({exc.strerror})") from None
+
+
+def nesting(obj: object) -> int:
+    """How deep lists and dicts nest in ``obj`` (a scalar: 0), without recursing."""
+    deepest = 0
+    stack = [(obj, 1)]
+    while stack:
+        item, depth = stack.pop()
+        if isinstance(item, dict):
+            item = list(item.values())
+        elif not isinstance(item, list):
+            continue
+        deepest = max(deepest, depth)
+        stack.extend((x, depth + 1) for x in item if isinstance(x, dict | list))
+    return deepest
+
+
+def _kind_of_file(mode: int) -> str:
+    """What a file that is not a regular file is, for the error message."""
+    for test, kind in (
+        (stat.S_ISFIFO, "a FIFO (named pipe)"),
+        (stat.S_ISCHR, "a character device"),
+        (stat.S_ISBLK, "a block device"),
+        (stat.S_ISSOCK, "a socket"),
+    ):
+        if test(mode):
+            return kind
+    return "a special file"

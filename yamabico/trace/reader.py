@@ -29,7 +29,6 @@ Memory is bounded by one chunk (at most
 from __future__ import annotations
 
 import os
-import stat
 import struct
 from collections.abc import Iterable, Iterator
 from itertools import chain
@@ -41,7 +40,16 @@ import msgspec
 from yamabico.errors import NotALogError
 from yamabico.trace import events
 from yamabico.trace.events import Event, RunEnd, Svc
-from yamabico.trace.loghead import check_length, corrupt, note_channel, read_body, read_head
+from yamabico.trace.loghead import (
+    MAX_NESTING,
+    check_length,
+    corrupt,
+    nesting,
+    note_channel,
+    open_file,
+    read_body,
+    read_head,
+)
 from yamabico.trace.mcapfile import (
     CHANNEL,
     CHUNK,
@@ -59,14 +67,10 @@ from yamabico.trace.mcapfile import (
     MissingCodec,
     chunk_records,
 )
-from yamabico.trace.writer import EVENTS_TOPIC
+from yamabico.trace.writer import EVENTS_TOPIC, START_TIME_KEY
 
 #: The largest kernel event: the biggest real one is well under 2 KiB.
 MAX_EVENT_BYTES: Final = 2**20
-#: The deepest nesting of an event's JSON (``svc.args`` is the only free-form field; a
-#: real one is 3 deep). Deeper is malformed: every tool then stops with one line
-#: instead of running out of stack somewhere downstream.
-MAX_NESTING: Final = 64
 #: The shortest JSON of an svc event with empty strings, zeros and its ``args`` left out.
 _LEANEST_SVC: Final = len('{"kind":"svc","seq":0,"t":0,"pu":"","pid":0,"svc":"","status":""}')
 #: A message this short cannot hold an svc event whose args nest MAX_NESTING deep (each
@@ -81,32 +85,16 @@ class MalformedEventError(NotALogError):
     """An event message in the log is not a valid format-1 event."""
 
 
-def nesting(obj: object) -> int:
-    """How deep lists and dicts nest in ``obj`` (a scalar: 0), without recursing."""
-    deepest = 0
-    stack = [(obj, 1)]
-    while stack:
-        item, depth = stack.pop()
-        if isinstance(item, dict):
-            item = list(item.values())
-        elif not isinstance(item, list):
-            continue
-        deepest = max(deepest, depth)
-        stack.extend((x, depth + 1) for x in item if isinstance(x, dict | list))
-    return deepest
-
-
-def _kind_of_file(mode: int) -> str:
-    """What a file that is not a regular file is, for the error message."""
-    for test, kind in (
-        (stat.S_ISFIFO, "a FIFO (named pipe)"),
-        (stat.S_ISCHR, "a character device"),
-        (stat.S_ISBLK, "a block device"),
-        (stat.S_ISSOCK, "a socket"),
-    ):
-        if test(mode):
-            return kind
-    return "a special file"
+def _start_time(value: str | None, path: str) -> int:
+    """The ``start_time_ns`` metadata value as an integer (0 when there is none)."""
+    if value is None:
+        return 0
+    try:
+        return int(value)
+    except ValueError:
+        raise NotALogError(
+            f"{path}: its {START_TIME_KEY} metadata ({value!r}) is not an integer"
+        ) from None
 
 
 def open_log(path: str | os.PathLike[str]) -> LogReader:
@@ -125,6 +113,9 @@ class LogReader:
         self.metadata: dict[str, str] = head.metadata
         #: The scenario TOML the run was made from, when the log carries it.
         self.scenario_text: str | None = head.scenario_text
+        #: Where virtual time 0 falls on the MCAP clock [ns since the epoch] (0 if unsaid):
+        #: the ``t_us`` of a channel message is its log time less this.
+        self.start_time_ns = _start_time(self.metadata.get(START_TIME_KEY), self.path)
         self._data_start = head.data_start
         self._finished = head.finished  # the file ends with a footer and the magic
         self._events_channel_known = head.events_channel_known  # the summary lists /rcs/events
@@ -158,6 +149,7 @@ class LogReader:
         wanted = None if topics is None else frozenset(topics)
         channels: dict[int, str] = {}
         selected: set[int] = set()
+        origin = self.start_time_ns
         for offset, block in self._blocks():
             pos, end = 0, len(block)
             while pos < end:
@@ -186,7 +178,7 @@ class LogReader:
                             f"{self.path}: message {sequence} on {channels[channel]} "
                             f"(chunk at byte {offset}) is not valid JSON: {exc}"
                         ) from None
-                    yield channels[channel], log_time // 1000, obj
+                    yield channels[channel], (log_time - origin) // 1000, obj
 
     def records(
         self, topics: Iterable[str] | None = None
@@ -212,6 +204,7 @@ class LogReader:
         """The records of :meth:`records`, one list per chunk (or top-level record)."""
         decode = _decode_event
         decode_any = _decode_any
+        origin = self.start_time_ns
         channels: dict[int, str] = {}
         event_ids: set[int] = set()
         selected: set[int] = set()
@@ -284,7 +277,7 @@ class LogReader:
                                     f"{self.path}: message {sequence} on {channels[channel]} "
                                     f"(chunk at byte {offset}) is not valid JSON: {exc}"
                                 ) from None
-                            add((channels[channel], log_time // 1000, obj))
+                            add((channels[channel], (log_time - origin) // 1000, obj))
                             messages += 1
                     elif opcode == CHANNEL:
                         note_channel(self.path, block, body, pos, offset, channels, event_ids)
@@ -346,22 +339,7 @@ class LogReader:
     # -- opening -------------------------------------------------------------
 
     def _open(self) -> BinaryIO:
-        path = self.path
-        try:
-            mode = os.stat(path).st_mode  # (a stat never blocks; opening a FIFO does)
-            if stat.S_ISDIR(mode):
-                raise NotALogError(f"{path} is a directory, not a log file")
-            if not stat.S_ISREG(mode):
-                raise NotALogError(
-                    f"{path} is {_kind_of_file(mode)}, not a regular file: a log is read "
-                    "by seeking (its head, the summary at its end, then its events), so it "
-                    "cannot be read as a stream; save it to a file first"
-                )
-            return open(path, "rb")
-        except FileNotFoundError:
-            raise NotALogError(f"{path}: no such file") from None
-        except OSError as exc:
-            raise NotALogError(f"{path}: cannot read it ({exc.strerror})") from None
+        return open_file(self.path)
 
     # -- streaming -------------------------------------------------------------
 
