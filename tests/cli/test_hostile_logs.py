@@ -75,11 +75,12 @@ def command(name: str, log: Path, tmp: Path) -> list[str]:
     extra = {
         "graph": ["-o", str(tmp / "g.json")],
         "replay": ["--save", str(tmp / "r.rrd"), "-q"],
+        "export": ["--perfetto", str(tmp / "o.pftrace"), "--no-verify"],
     }
     return [name, str(log), *extra.get(name, [])]
 
 
-READERS = ["info", "verify", "graph", "replay"]
+READERS = ["info", "verify", "graph", "replay", "export"]
 
 
 def assert_one_line_error(code: int, err: str, *needles: str) -> None:

@@ -3,8 +3,8 @@
 A recorded run (with its scenario, so that ``reproduce`` re-runs it) is rewritten
 with a random nesting depth in one SVC's arguments, a random time span (its
 ``run_end`` at any ``t`` up to 2**64 - 1) and a few random byte flips, then fed
-to ``info``, ``verify``, ``graph`` and ``reproduce`` in this process and to
-``replay`` in a child whose peak memory is measured (``wait4``).
+to ``info``, ``verify``, ``graph``, ``reproduce`` and ``export`` in this process
+and to ``replay`` in a child whose peak memory is measured (``wait4``).
 """
 
 from __future__ import annotations
@@ -107,6 +107,7 @@ def peak_rss_mib() -> float:
     suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow],
 )
 @given(depth=depths, span=spans, flipped=flips)
+@example(depth=1, span=2**64 - 1, flipped=[])  # (each sample of its span would be a row)
 def test_every_reading_command_exits_0_1_or_2_in_one_line(
     depth: int,
     span: int,
@@ -121,10 +122,12 @@ def test_every_reading_command_exits_0_1_or_2_in_one_line(
         ["verify", str(log), "--quiet"],
         ["graph", str(log), "-o", str(tmp_path / "g.json")],
         ["reproduce", str(log)],
+        ["export", str(log), "--perfetto", str(tmp_path / "o.pftrace"), "--no-verify"],
     ):
         code, err = run_main(args, capsys)
         assert_well_behaved(code, err)
-    (tmp_path / "g.json").unlink(missing_ok=True)  # (tmp_path is shared by the examples)
+    for out in ("g.json", "o.pftrace"):
+        (tmp_path / out).unlink(missing_ok=True)  # (tmp_path is shared by the examples)
     assert peak_rss_mib() - before < MAX_RSS_MIB
 
 

@@ -195,8 +195,17 @@ def test_occupancy_is_a_share_sampled_every_tenth_of_a_window(
         if p.track_event.track_uuid == uuid["brain occupancy"]
     ]
     t_end = events[-1].t * 1000
-    # From the first step after the PU appears (at t = 0) to the end of the run.
-    assert [t for t, _ in samples] == list(range(100_000_000, t_end + 1, 100_000_000))
+    # From the first step after the PU appears (at t = 0) to the end of the run; in a
+    # silence (no event) past its first window every sample is the same, so only the
+    # last one before the next event is kept: the samples are bounded by the events.
+    grid = list(range(100_000_000, t_end + 1, 100_000_000))
+    kept = [t for t, _ in samples]
+    assert set(kept) <= set(grid) and kept[-1] == grid[-1]
+    times = sorted({e.t * 1000 for e in events})
+    window_ns = 1_000_000_000
+    for g in sorted(set(grid) - set(kept)):
+        before = max(t for t in times if t < g)
+        assert g - before > window_ns, g  # skipped only where a whole window is silent
     assert all(0.0 <= v <= 100.0 for _, v in samples) and max(v for _, v in samples) > 0
 
 

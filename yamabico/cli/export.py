@@ -56,13 +56,20 @@ def _write(log: Path, out: Path, *, verify: bool, window_ms: int) -> ExportSumma
     if not verify:
         return _write_with(log, out, iter(()), window_ms)
     # "spawn": a fresh interpreter, whatever this process holds.
-    with multiprocessing.get_context("spawn").Pool(1) as pool:
+    pool = multiprocessing.get_context("spawn").Pool(1)
+    try:
         pending = pool.apply_async(violation_marks, (os.fspath(log),))
 
         def marks() -> Iterator[Mark]:
             yield from pending.get()
 
         return _write_with(log, out, marks(), window_ms)
+    finally:
+        # close and join, not terminate: a pool killed while its task runs leaks its
+        # semaphores, and Python's resource tracker then warns on stderr (a second line
+        # after a one-line error); the task stops where the log stops anyway.
+        pool.close()
+        pool.join()
 
 
 def _write_with(log: Path, out: Path, marks: Iterator[Mark], window_ms: int) -> ExportSummary:
@@ -115,7 +122,10 @@ def export_cmd(
       yamabico export logs/maze-s0.mcap --perfetto maze.pftrace
       yamabico export logs/maze-s0.mcap --perfetto maze.pftrace --force --no-verify
     """
-    open_log(log).close()  # a one-line error now if LOG is no log
+    with open_log(log) as reader:  # a one-line error now if LOG is no log
+        notes = reader.notes
+    for note in notes:
+        click.echo(f"note: {note}", err=True)
     check_output(perfetto_out, [log], force)
     s = _write(log, perfetto_out, verify=not no_verify, window_ms=window_ms)
     if as_json:

@@ -315,13 +315,33 @@ class PerfettoExport:
     # -- occupancy --------------------------------------------------------------------
 
     def _sample_until(self, t_us: int) -> None:
-        """Occupancy samples at every step up to ``t_us``."""
+        """Occupancy samples at every step up to ``t_us``, bounded by the events.
+
+        No event falls between the samples of one call (each PU's busy state holds
+        throughout), so past the first window every sample has the same value: the
+        window's samples and the last one are written, those in between skipped, as
+        the replay does (``t`` may be up to 2**64 - 1).
+        """
         ts, step = self._next_sample_us, self._step_us
+        steady = ts + SAMPLES_PER_WINDOW * step  # from here on, each window lies in the gap
+        last = ts + (t_us - ts) // step * step  # the last sample due
+        if last > steady + step:
+            self._sample_steps(ts, steady)
+            for pu in self._pus.values():  # the window behind ``last``, as if sampled
+                pu.history.clear()
+                start = last - SAMPLES_PER_WINDOW * step
+                pu.history.extend((x, pu.busy_at(x)) for x in range(start, last, step))
+            ts = last
+        self._next_sample_us = self._sample_steps(ts, t_us)
+
+    def _sample_steps(self, ts: int, t_us: int) -> int:
+        """A sample every step from ``ts`` up to ``t_us``; the next sample's time."""
+        step = self._step_us
         while ts <= t_us:
             for pu in self._pus.values():
                 self._sample(pu, ts)
             ts += step
-        self._next_sample_us = ts
+        return ts
 
     def _sample(self, pu: _PU, ts: int) -> None:
         busy, history = pu.busy_at(ts), pu.history
