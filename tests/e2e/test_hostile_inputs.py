@@ -3,7 +3,8 @@
 A recorded run (with its scenario, so that ``reproduce`` re-runs it) is rewritten
 with a random nesting depth in one SVC's arguments, a random time span (its
 ``run_end`` at any ``t`` up to 2**64 - 1) and a few random byte flips, then fed
-to ``info``, ``verify``, ``graph``, ``reproduce`` and ``export`` in this process
+to ``info``, ``verify``, ``graph``, ``reproduce``, ``export`` and ``timing`` in this
+process
 and to ``replay`` in a child whose peak memory is measured (``wait4``).
 """
 
@@ -123,6 +124,7 @@ def test_every_reading_command_exits_0_1_or_2_in_one_line(
         ["graph", str(log), "-o", str(tmp_path / "g.json")],
         ["reproduce", str(log)],
         ["export", str(log), "--perfetto", str(tmp_path / "o.pftrace"), "--no-verify"],
+        ["timing", str(log)],
     ):
         code, err = run_main(args, capsys)
         assert_well_behaved(code, err)
