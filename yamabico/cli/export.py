@@ -124,10 +124,10 @@ def export_cmd(
     """
     with open_log(log) as reader:  # a one-line error now if LOG is no log
         notes = reader.notes
-    for note in notes:
-        click.echo(f"note: {note}", err=True)
     check_output(perfetto_out, [log], force)
     s = _write(log, perfetto_out, verify=not no_verify, window_ms=window_ms)
+    for note in notes:  # (after the events: an error stays the only line)
+        click.echo(f"note: {note}", err=True)
     if as_json:
         data = {
             "output": str(perfetto_out),
