@@ -11,8 +11,9 @@ record, its byte offset: one line each (:class:`~yamabico.errors.NotALogError`).
 from __future__ import annotations
 
 import os
+import stat
 from dataclasses import dataclass
-from typing import BinaryIO
+from typing import BinaryIO, Final
 
 from yamabico.errors import NotALogError
 from yamabico.trace import events
@@ -34,6 +35,11 @@ from yamabico.trace.mcapfile import (
 )
 from yamabico.trace.writer import EVENTS_TOPIC, METADATA_NAME, SCENARIO_ATTACHMENT
 
+#: The deepest nesting of an event's JSON (``svc.args`` is the only free-form field; a
+#: real one is 3 deep). Deeper is malformed: every tool then stops with one line
+#: instead of running out of stack somewhere downstream.
+MAX_NESTING: Final = 64
+
 
 @dataclass
 class LogHead:
@@ -44,6 +50,8 @@ class LogHead:
     data_start: int  # the offset of the first record after the magic
     finished: bool  # the file ends with a footer and the magic
     events_channel_known: bool  # the summary lists /rcs/events
+    note: str | None = None  # something the reader worked around (a corrupt summary)
+    cut: bool = False  # the file ends before its first chunk (in its metadata or scenario)
 
 
 def read_head(f: BinaryIO, path: str) -> LogHead:
@@ -64,7 +72,15 @@ def read_head(f: BinaryIO, path: str) -> LogHead:
         tail = f.read(len(MAGIC) + FOOTER_BYTES)
         finished = tail[FOOTER_BYTES:] == MAGIC and tail[:9] == RECORD.pack(FOOTER, 20)
     data_start = len(MAGIC)
-    summary_topics = _summary_topics(f, path, tail, size) if finished else None
+    summary_topics: list[str] | None = None
+    note = None
+    if finished:
+        try:
+            summary_topics = _summary_topics(f, path, tail, size)
+        except NotALogError as exc:
+            # The summary only repeats what the data section holds: read that linearly,
+            # as mcap's own readers do when a summary is unusable, and say so.
+            note = f"{exc}; the summary section is ignored and the data section read linearly"
     run: dict[str, str] | None = None
     scenario_text: str | None = None
     cut = False
@@ -122,7 +138,15 @@ def read_head(f: BinaryIO, path: str) -> LogHead:
         raise NotALogError(f"{path} is not a yamabico log: it has no '{EVENTS_TOPIC}' channel")
     # (an mcap Writer leaves a channel without messages out of the data section, so a
     # summary that lists /rcs/events is what says a log without events is still ours)
-    return LogHead(run, scenario_text, data_start, finished, summary_topics is not None)
+    return LogHead(
+        run,
+        scenario_text,
+        data_start,
+        finished,
+        summary_topics is not None,
+        note,
+        cut and run is not None,
+    )
 
 
 def _summary_topics(f: BinaryIO, path: str, tail: bytes, size: int) -> list[str] | None:
@@ -192,3 +216,50 @@ def note_channel(
                 f"{path}: channel '{EVENTS_TOPIC}' is not JSON-encoded ({encoding!r})"
             )
         event_ids.add(channel)
+
+
+def open_file(path: str) -> BinaryIO:
+    """Open a log file to read; a one-line error for what cannot be one (a FIFO never blocks)."""
+    try:
+        mode = os.stat(path).st_mode  # (a stat never blocks; opening a FIFO does)
+        if stat.S_ISDIR(mode):
+            raise NotALogError(f"{path} is a directory, not a log file")
+        if not stat.S_ISREG(mode):
+            raise NotALogError(
+                f"{path} is {_kind_of_file(mode)}, not a regular file: a log is read "
+                "by seeking (its head, the summary at its end, then its events), so it "
+                "cannot be read as a stream; save it to a file first"
+            )
+        return open(path, "rb")
+    except FileNotFoundError:
+        raise NotALogError(f"{path}: no such file") from None
+    except OSError as exc:
+        raise NotALogError(f"{path}: cannot read it ({exc.strerror})") from None
+
+
+def nesting(obj: object) -> int:
+    """How deep lists and dicts nest in ``obj`` (a scalar: 0), without recursing."""
+    deepest = 0
+    stack = [(obj, 1)]
+    while stack:
+        item, depth = stack.pop()
+        if isinstance(item, dict):
+            item = list(item.values())
+        elif not isinstance(item, list):
+            continue
+        deepest = max(deepest, depth)
+        stack.extend((x, depth + 1) for x in item if isinstance(x, dict | list))
+    return deepest
+
+
+def _kind_of_file(mode: int) -> str:
+    """What a file that is not a regular file is, for the error message."""
+    for test, kind in (
+        (stat.S_ISFIFO, "a FIFO (named pipe)"),
+        (stat.S_ISCHR, "a character device"),
+        (stat.S_ISBLK, "a block device"),
+        (stat.S_ISSOCK, "a socket"),
+    ):
+        if test(mode):
+            return kind
+    return "a special file"
