@@ -106,6 +106,8 @@ def replay_cmd(
             props=props,
             log_props=not no_log_props,
         )
+        for note in result.notes:
+            click.echo(f"note: {note}", err=True)
         if not quiet:
             click.echo(_summary(result, chosen.target.describe()))
         if chosen.serve is not None:
