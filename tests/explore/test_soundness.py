@@ -115,8 +115,8 @@ def test_the_reduction_prunes_on_a_machine_with_independent_ties() -> None:
 def test_three_senders_reach_every_order_with_the_reduction() -> None:
     plan = [[(2, 0)], [(2, 2)], [(0, 0), (1, 2)]]  # p2 also sends: ties on every PU
     limits = Limits(max_deviations=99, keep_going=True)
-    brute = dfs(_tied_target(plan, 301), limits, reduce=False)
-    reduced = dfs(_tied_target(plan, 301), limits, reduce=True)
+    brute = dfs(_tied_target(plan, 300), limits, reduce=False)
+    reduced = dfs(_tied_target(plan, 300), limits, reduce=True)
     assert brute.complete and reduced.complete
     assert len(brute.final_states) > 1
     assert reduced.final_states == brute.final_states
