@@ -133,7 +133,7 @@ def replay_states(events: list[Event]) -> list[str]:
 @given(machines())
 def test_random_machines_obey_the_dispatch_rules(m: Machine) -> None:
     m.run(80_000, max_events=4_000)
-    events = m.sink.events  # type: ignore[attr-defined]
+    events = m.sink.events  # type: ignore[union-attr]
     assert replay_states(events) == []
 
 
@@ -143,7 +143,7 @@ def test_random_machines_never_lose_or_duplicate_a_message_and_return_every_buff
     m: Machine,
 ) -> None:
     m.run(80_000, max_events=4_000)
-    events: list[Event] = m.sink.events  # type: ignore[attr-defined]
+    events: list[Event] = m.sink.events  # type: ignore[union-attr]
     sent = [e.msg for e in events if isinstance(e, MsgSend)]
     delivered = Counter(e.msg for e in events if isinstance(e, MsgDeliver))
     received = Counter(e.msg for e in events if isinstance(e, MsgReceive))

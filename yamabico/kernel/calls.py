@@ -26,8 +26,8 @@ from yamabico.trace.events import (
     OK,
     WAIT,
     Address,
-    Svc,
 )
+from yamabico.trace.records import R_COMPUTE, R_SEND, R_SVC, R_WAIT
 
 if TYPE_CHECKING:
     from yamabico.kernel.machine import Machine
@@ -76,22 +76,12 @@ def perform(m: Machine, proc: Process, pu: ProcessingUnit, svc: Any) -> Any:
 def _record(
     m: Machine, pu: ProcessingUnit, proc: Process, name: str, args: dict[str, Any], status: str
 ) -> None:
-    m.sink.emit(
-        Svc(
-            seq=m._take(),
-            t=m.now_us,
-            pu=pu.name,
-            pid=proc.pid,
-            svc=name,
-            args=args,
-            status=status,
-        )
-    )
+    m.rec((R_SVC, m.now_us, pu.name, proc.pid, name, args, status))
 
 
 def _wait(m: Machine, proc: Process, pu: ProcessingUnit, svc: Wait) -> Any:
     """Free the last message's buffer; return the next message or go to wait."""
-    _record(m, pu, proc, "wait", {}, OK)
+    m.rec((R_WAIT, m.now_us, pu.name, proc.pid))
     if proc.current_buf is not None:
         transport.free_buffer(m, pu, proc.current_buf)
         proc.current_buf = None
@@ -148,7 +138,7 @@ def _send(m: Machine, proc: Process, pu: ProcessingUnit, svc: Send) -> str:
     size = len(data) if isinstance(data, bytes | bytearray) else None
     key = data[0] if isinstance(data, bytes | bytearray) and data else None
     dst_arg = list(target) if not isinstance(target, str) else _dst_arg(svc.dst)
-    _record(m, pu, proc, "send", {"dst": dst_arg, "len": size, "key": key}, status)
+    m.rec((R_SEND, m.now_us, pu.name, proc.pid, dst_arg, size, key, status))
     if status != OK:
         return status
     assert not isinstance(target, str)  # status OK means resolved
@@ -164,9 +154,8 @@ def _compute(m: Machine, proc: Process, pu: ProcessingUnit, svc: Compute) -> str
     """The processor time has been used already (it was the SVC's cost)."""
     ok = isinstance(svc.us, int) and not isinstance(svc.us, bool) and svc.us >= 0
     status = OK if ok else EINVAL
-    _record(
-        m, pu, proc, "compute", {"us": svc.us if isinstance(svc.us, int) else repr(svc.us)}, status
-    )
+    us_arg = svc.us if isinstance(svc.us, int) else repr(svc.us)
+    m.rec((R_COMPUTE, m.now_us, pu.name, proc.pid, us_arg, status))
     return status
 
 
@@ -193,6 +182,7 @@ def _io(m: Machine, proc: Process, pu: ProcessingUnit, svc: Io) -> IoResult:
     elif not isinstance(data, bytes | bytearray) or len(data) > MAX_LEN:
         result = IoResult(EINVAL)
     else:
+        m.flush()  # the device may write to the sink's other channels: events first
         result = handler(DeviceCall(m.now_us, pu.name, proc.pid, bytes(data)))
     size = len(data) if isinstance(data, bytes | bytearray) else None
     args = {"device": str(svc.device), "len": size, "reply": result.data.hex()}

@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import contextlib
 import heapq
-import itertools
 import random
 from collections.abc import Callable, Iterable, Mapping
 from types import MappingProxyType
@@ -28,21 +27,20 @@ from yamabico.errors import MachineError
 from yamabico.kernel import calls, transport
 from yamabico.kernel.costs import CostModel
 from yamabico.kernel.device import DeviceHandler
+from yamabico.kernel.fast import HANDLERS as FAST_HANDLERS
 from yamabico.kernel.link import Direction, link_name
 from yamabico.kernel.process import Context, Process, Program
 from yamabico.kernel.pu import ProcessingUnit
-from yamabico.trace.events import (
-    ACTIVE,
-    RUNNING,
-    Address,
-    Fault,
-    Proc,
-    RunEnd,
-    State,
-)
-from yamabico.trace.sink import NullSink, Sink
+from yamabico.kernel.svc import Compute, Send, Wait
+from yamabico.trace.events import ACTIVE, RUNNING, Address
+from yamabico.trace.records import R_FAULT, R_PROC, R_RUN_END, R_STATE
+from yamabico.trace.sink import Sink, as_batch_sink
 
 Action = Callable[..., None]
+
+#: Fields in the record buffer before it is handed to the sink (~3,000 events).
+FLUSH_FIELDS = 1 << 14
+_NO_LIMIT = 1 << 62
 
 
 class Machine:
@@ -50,20 +48,43 @@ class Machine:
 
     Args:
         seed: seeds ``rng``, the only randomness of a run (devices, noise).
-        sink: receives every event in ``seq`` order; dropped when None.
+        sink: receives every event in ``seq`` order, in batches of records
+            (``yamabico.trace.sink``); a sink with only ``emit(event)`` gets Structs.
+            Dropped when None.
+        trace: False builds no events at all (for users who only want the
+            simulation); ``events_emitted`` and ``max_events`` still count them.
+        fast: False carries every SVC out through the general handlers and
+            schedules every busy period on the heap (the reference the fast
+            path is tested against; the events are the same).
     """
 
-    def __init__(self, seed: int = 0, sink: Sink | None = None) -> None:
+    def __init__(
+        self,
+        seed: int = 0,
+        sink: Sink | None = None,
+        *,
+        trace: bool = True,
+        fast: bool = True,
+    ) -> None:
+        if not trace and sink is not None:
+            raise MachineError("a machine with trace=False builds no events: give it no sink")
         self.seed = seed
         self.rng = random.Random(seed)
-        self.sink: Sink = sink if sink is not None else NullSink()
+        self.sink = sink  # as given; the kernel hands its batches to _sink
+        self._sink = as_batch_sink(sink)
+        self._trace = trace and self._sink is not None
+        self._fast = fast
+        self._handlers = FAST_HANDLERS if fast else calls.HANDLERS
         self.now_us = 0
         self.pus: dict[str, ProcessingUnit] = {}
         self.links: list[tuple[str, Direction, Direction]] = []
         self._heap: list[tuple[int, int, Action, tuple[Any, ...]]] = []
         self._n = 0  # insertion counter: the tie-breaker of the heap
-        self._seqs = itertools.count()  # seq numbers: 0, 1, 2, ...
-        self._take = self._seqs.__next__
+        # The trace: records of events _flushed.._count-1 wait in _buf (flat fields).
+        self._buf: list[Any] = []
+        self._ext = self._buf.extend
+        self._count = 0  # events emitted so far: the seq of the next one
+        self._flushed = 0  # events handed to the sink so far
         self._act = 0  # the next activation stamp (order of becoming active)
         self._next_msg = 1
         self._next_buf = 1
@@ -72,6 +93,7 @@ class Machine:
         self._booted = False
         self._ended: str | None = None
         self._stop_reason: str | None = None
+        self._busy_action: Action = self._busy_done  # one object: the loop tests `is`
 
     # -- configuration (before boot) ---------------------------------------------------
 
@@ -136,7 +158,7 @@ class Machine:
             servers=tuple((str(p), int(i)) for p, i in servers),
             params=MappingProxyType(dict(params or {})),
         )
-        proc = Process(ctx, program)
+        proc = Process(ctx, program, unit)
         unit.procs[pid] = proc
         self._children[ctx.address] = ctx.children
         return ctx
@@ -145,6 +167,17 @@ class Machine:
         """Attach a device to a PU; its processes reach it with ``Io(name, data)``."""
         self._before_boot("attach a device")
         self._pu(pu).devices[name] = handler
+
+    @property
+    def fast(self) -> bool:
+        """Whether the fast path (fast SVC handlers, run-ahead) is used."""
+        return self._fast
+
+    @fast.setter
+    def fast(self, on: bool) -> None:
+        self._before_boot("switch the fast path")
+        self._fast = on
+        self._handlers = FAST_HANDLERS if on else calls.HANDLERS
 
     # -- scheduling from outside: job commands, devices, the world ----------------------
 
@@ -167,7 +200,11 @@ class Machine:
 
     def call_at(self, t_us: int, fn: Callable[[], None]) -> None:
         """Call ``fn()`` at virtual time ``t_us`` (world updates of the simulator)."""
-        self.at(t_us, fn)
+        self.at(t_us, self._outside, fn)
+
+    def _outside(self, fn: Callable[[], None]) -> None:
+        self.flush()  # code outside the kernel may write to the sink: the events first
+        fn()
 
     def stop(self, reason: str) -> None:
         """End the run after the current action, with ``run_end`` reason ``reason``."""
@@ -186,39 +223,104 @@ class Machine:
         """Run until ``until_us`` (or a stop); emit ``run_end`` and return its reason."""
         if self._ended is not None:
             raise MachineError("this machine has already run; build a new one")
-        if not self._booted:
-            self._boot()
+        try:
+            if not self._booted:
+                self._boot()
+            reason = self._loop(until_us, _NO_LIMIT if max_events is None else max_events)
+            self._finish(reason)
+        finally:
+            self.flush()  # even when a kernel bug raises: the sink gets every event
+        return reason
+
+    def _loop(self, until_us: int, limit: int) -> str:
+        """The event loop: pop the next action, carry it out, settle the dispatcher.
+
+        Discussion (run-ahead): when the action is the end of a process's busy
+        period and its next busy period would be the very next thing on the heap
+        (nothing else due before it, or at the same instant with an earlier
+        insertion number), the loop carries it out at once instead of pushing it
+        and popping it again. The checks made before each pop are made the same,
+        so the events, their order and ``now_us`` are exactly those of the plain
+        loop (``fast=False``).
+        """
         heap = self._heap
-        reason = "duration"
+        pop = heapq.heappop
+        push = heapq.heappush
+        busy_done = self._busy_action
+        advance = self._advance
+        dirty = self._dirty
+        ahead = self._fast
         while True:
             if self._stop_reason is not None:
-                reason = self._stop_reason
-                break
-            if max_events is not None and self.events_emitted >= max_events:
-                reason = "max_events"
-                break
+                return self._stop_reason
+            if self._count >= limit:
+                return "max_events"
             if not heap:
-                reason = "idle"
-                break
+                return "idle"
             if heap[0][0] > until_us:
                 self.now_us = until_us
-                break
-            t_us, _, action, args = heapq.heappop(heap)
+                return "duration"
+            t_us, _, action, args = pop(heap)
             self.now_us = t_us
-            action(*args)
-            if self._dirty:
+            if action is busy_done:
+                proc, token = args
+                if token == proc.token and not proc.faulted:
+                    proc.busy_end = None
+                    pu = proc.unit
+                    end = advance(proc, pu)
+                    while end >= 0:
+                        token = proc.token
+                        n = proc.busy_n
+                        if dirty:
+                            self._settle()
+                        if (
+                            ahead
+                            and token == proc.token
+                            and end <= until_us
+                            and self._stop_reason is None
+                            and self._count < limit
+                            and (
+                                not heap
+                                or heap[0][0] > end
+                                or (heap[0][0] == end and heap[0][1] > n)
+                            )
+                        ):
+                            self.now_us = end
+                            proc.busy_end = None
+                            if len(self._buf) > FLUSH_FIELDS:
+                                self.flush()
+                            end = advance(proc, pu)
+                        else:
+                            push(heap, (end, n, busy_done, (proc, token)))
+                            break
+            else:
+                action(*args)
+            if dirty:
                 self._settle()
-        self._finish(reason)
-        return reason
+            if len(self._buf) > FLUSH_FIELDS:
+                self.flush()
 
     @property
     def events_emitted(self) -> int:
-        """How many events this machine has emitted so far."""
-        # Peek at the counter by taking one number and restarting the count from it.
-        n = next(self._seqs)
-        self._seqs = itertools.count(n)
-        self._take = self._seqs.__next__
-        return n
+        """How many events this machine has emitted so far (counted with trace=False too)."""
+        return self._count
+
+    @property
+    def messages_sent(self) -> int:
+        """How many messages were created so far (each one ``msg_send`` event)."""
+        return self._next_msg - 1
+
+    def flush(self) -> None:
+        """Hand the events emitted so far to the sink (the kernel does it when it must)."""
+        buf = self._buf
+        if not buf:
+            return
+        seq = self._flushed
+        self._flushed = self._count
+        self._buf = []
+        self._ext = self._buf.extend
+        assert self._sink is not None  # records are only kept when there is a sink
+        self._sink.emit_batch(seq, buf)
 
     def occupancy(self) -> dict[str, float]:
         """Each PU's busy fraction over the run so far."""
@@ -236,9 +338,11 @@ class Machine:
 
     # -- kernel internals, shared with calls.py and transport.py -------------------------
 
-    def take_seq(self) -> int:
-        """The seq of the next event (hot paths call the bound ``_take`` directly)."""
-        return self._take()
+    def rec(self, fields: tuple[Any, ...]) -> None:
+        """Emit one event as its record (``yamabico.trace.records``)."""
+        self._count += 1
+        if self._trace:
+            self._ext(fields)
 
     def new_msg(self) -> int:
         """A fresh message id."""
@@ -258,18 +362,8 @@ class Machine:
 
     def activate(self, proc: Process, pu: ProcessingUnit, cause: str, msg: int | None) -> None:
         """Move ``proc`` to the active state and enter it in the ready list."""
-        self.sink.emit(
-            State(
-                seq=self._take(),
-                t=self.now_us,
-                pu=pu.name,
-                pid=proc.pid,
-                from_=proc.state if cause != "boot" else None,
-                to=ACTIVE,
-                cause=cause,
-                msg=msg,
-            )
-        )
+        from_ = proc.state if cause != "boot" else None
+        self.rec((R_STATE, self.now_us, pu.name, proc.pid, from_, ACTIVE, cause, msg))
         proc.state = ACTIVE
         self._act += 1
         proc.act_seq = self._act
@@ -278,18 +372,7 @@ class Machine:
 
     def leave_running(self, proc: Process, pu: ProcessingUnit, to: str, cause: str) -> None:
         """Take the running ``proc`` off the processor into state ``to``."""
-        self.sink.emit(
-            State(
-                seq=self._take(),
-                t=self.now_us,
-                pu=pu.name,
-                pid=proc.pid,
-                from_=RUNNING,
-                to=to,
-                cause=cause,
-                msg=None,
-            )
-        )
+        self.rec((R_STATE, self.now_us, pu.name, proc.pid, RUNNING, to, cause, None))
         self._stop_running(proc, pu)
         proc.state = to
         self._dirty.append(pu)
@@ -300,9 +383,7 @@ class Machine:
         RCS reclaims the buffer of the message it was processing; messages queued
         for it stay queued (a sender cannot know that its receiver has died).
         """
-        self.sink.emit(
-            Fault(seq=self._take(), t=self.now_us, pu=pu.name, pid=proc.pid, error=error)
-        )
+        self.rec((R_FAULT, self.now_us, pu.name, proc.pid, error))
         proc.faulted = True
         proc.pending = None
         if pu.running is proc:
@@ -346,77 +427,89 @@ class Machine:
         pu.push_ready(proc)
 
     def _dispatch(self, proc: Process, pu: ProcessingUnit) -> None:
-        self.sink.emit(
-            State(
-                seq=self._take(),
-                t=self.now_us,
-                pu=pu.name,
-                pid=proc.pid,
-                from_=ACTIVE,
-                to=RUNNING,
-                cause="dispatch",
-                msg=None,
-            )
-        )
+        now = self.now_us
+        self.rec((R_STATE, now, pu.name, proc.pid, ACTIVE, RUNNING, "dispatch", None))
         proc.state = RUNNING
         pu.running = proc
-        pu.run_start = self.now_us
+        pu.run_start = now
         if proc.receiving:
             proc.receiving = False
             proc.resume = transport.receive(self, proc, pu)
         owed = proc.remaining_us + pu.costs.switch_us
         proc.remaining_us = 0
         if owed > 0:
-            self._busy(proc, owed)
-        else:
-            self._advance(proc, pu)
+            end = now + owed
+            proc.busy_end = end
+            self._n += 1
+            heapq.heappush(self._heap, (end, self._n, self._busy_action, (proc, proc.token)))
+        elif self._advance(proc, pu) >= 0:
+            self._push_busy(proc)
 
-    def _busy(self, proc: Process, us: int) -> None:
-        end = self.now_us + us
-        proc.busy_end = end
-        self._n += 1
-        heapq.heappush(self._heap, (end, self._n, self._busy_done, (proc, proc.token)))
+    def _push_busy(self, proc: Process) -> None:
+        """Schedule the end of ``proc``'s busy period (its number was taken by _advance)."""
+        assert proc.busy_end is not None  # _advance just set it
+        entry = (proc.busy_end, proc.busy_n, self._busy_action, (proc, proc.token))
+        heapq.heappush(self._heap, entry)
 
     def _busy_done(self, proc: Process, token: int) -> None:
+        """The end of a busy period, as a heap action (the loop does this inline)."""
         if token != proc.token or proc.faulted:
             return  # preempted meanwhile: a fresh busy end was scheduled at its dispatch
         proc.busy_end = None
-        pu = self.pus[proc.ctx.pu]
-        self._advance(proc, pu)
+        if self._advance(proc, proc.unit) >= 0:
+            self._push_busy(proc)
 
-    def _advance(self, proc: Process, pu: ProcessingUnit) -> None:
-        """Let the pending SVC take effect, then step the program to its next SVC."""
+    def _advance(self, proc: Process, pu: ProcessingUnit) -> int:
+        """Let the pending SVC take effect, then step the program to its next SVC.
+
+        Returns the end of the process's next busy period (its heap number taken in
+        ``proc.busy_n``, the caller pushes it), or -1 when it is not busy.
+        """
         svc = proc.pending
         if svc is not None:
             proc.pending = None
-            result = calls.HANDLERS[type(svc)](self, proc, pu, svc)
+            result = self._handlers[type(svc)](self, proc, pu, svc)
             if result is calls.BLOCKED or proc.faulted:
-                return
-            if pu.ready:
+                return -1
+            if self._dirty and pu.ready:  # only an activation can put a higher one there
                 top = pu.top_ready()
                 if top is not None and top.priority > proc.priority:
                     proc.resume = result
-                    return  # the SVC woke a higher-priority process: _settle preempts us now
+                    return -1  # the SVC woke a higher-priority process: _settle preempts us now
             value = result
         else:
             value, proc.resume = proc.resume, None
         try:
-            nxt = proc.gen.send(value)
+            nxt: Any = proc.gen.send(value)
         except StopIteration:
             self.fault(proc, pu, "program returned: an RCS process never ends, it waits")
-            return
+            return -1
         except Exception as exc:  # a process's crash is data, not a kernel bug
             self.fault(proc, pu, f"{type(exc).__name__}: {exc}")
-            return
-        cost = calls.cost(pu.costs, nxt)
-        if cost is None:
-            self.fault(proc, pu, f"yielded {nxt!r} ({type(nxt).__name__}), which is not an SVC")
-            return
+            return -1
+        kind = type(nxt)
+        costs = pu.costs
+        # calls.cost, inlined for the three common SVCs
+        if kind is Wait:
+            cost = costs.wait_us
+        elif kind is Compute and type(nxt.us) is int:
+            us: int = nxt.us
+            cost = costs.compute_us + (us if us > 0 else 0)
+        elif kind is Send and type(nxt.data) is bytes:
+            size = len(nxt.data)
+            cost = costs.send_us + costs.send_per_byte_us * (size if size < 255 else 255)
+        else:
+            general = calls.cost(costs, nxt)
+            if general is None:
+                self.fault(proc, pu, f"yielded {nxt!r} ({type(nxt).__name__}), which is not an SVC")
+                return -1
+            cost = general
         proc.pending = nxt
         end = self.now_us + cost
         proc.busy_end = end
         self._n += 1
-        heapq.heappush(self._heap, (end, self._n, self._busy_done, (proc, proc.token)))
+        proc.busy_n = self._n
+        return end
 
     # -- boot and end ---------------------------------------------------------------------
 
@@ -429,19 +522,10 @@ class Machine:
         for name, pu in self.pus.items():
             for pid, proc in pu.procs.items():
                 ctx = proc.ctx
-                self.sink.emit(
-                    Proc(
-                        seq=self._take(),
-                        t=0,
-                        pu=name,
-                        pid=pid,
-                        name=ctx.name,
-                        priority=ctx.priority,
-                        program=proc.program_name,
-                        children=list(ctx.children),
-                        servers=list(ctx.servers),
-                    )
-                )
+                self.rec(
+                    (R_PROC, 0, name, pid, ctx.name, ctx.priority, proc.program_name,
+                     ctx.children, ctx.servers)
+                )  # fmt: skip
         for pu in self.pus.values():
             for proc in pu.procs.values():
                 self.activate(proc, pu, "boot", None)
@@ -451,9 +535,7 @@ class Machine:
     def _finish(self, reason: str) -> None:
         self._ended = reason
         first = next(iter(self.pus), "rcs")
-        self.sink.emit(
-            RunEnd(seq=self._take(), t=self.now_us, pu=first, reason=reason, t_end=self.now_us)
-        )
+        self.rec((R_RUN_END, self.now_us, first, reason, self.now_us))
 
     def _stop_running(self, proc: Process, pu: ProcessingUnit) -> None:
         ran = self.now_us - pu.run_start

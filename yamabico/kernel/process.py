@@ -14,10 +14,13 @@ from collections import deque
 from collections.abc import Callable, Generator, Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
-from typing import Any, TypeAlias
+from typing import TYPE_CHECKING, Any, TypeAlias
 
 from yamabico.kernel.svc import SVC
 from yamabico.trace.events import ACTIVE, Address
+
+if TYPE_CHECKING:
+    from yamabico.kernel.pu import ProcessingUnit
 
 #: A process program: called once with its context, it yields SVCs forever.
 Program: TypeAlias = Callable[["Context"], Generator[SVC, Any, None]]
@@ -55,7 +58,9 @@ class Process:
 
     __slots__ = (
         "act_seq",
+        "address",
         "busy_end",
+        "busy_n",
         "busy_us",
         "ctx",
         "current_buf",
@@ -71,11 +76,14 @@ class Process:
         "resume",
         "state",
         "token",
+        "unit",
     )
 
-    def __init__(self, ctx: Context, program: Program) -> None:
+    def __init__(self, ctx: Context, program: Program, unit: ProcessingUnit) -> None:
         self.ctx = ctx
+        self.unit = unit  # the PU it runs on
         self.pid = ctx.pid
+        self.address = ctx.address
         self.priority = ctx.priority
         self.program_name = getattr(program, "__qualname__", repr(program))
         self.gen: Generator[SVC, Any, None] = program(ctx)
@@ -90,6 +98,7 @@ class Process:
         self.receiving = False  # blocked in Wait: take the queue head when dispatched
         self.remaining_us = 0  # CPU time still owed before `pending` takes effect
         self.busy_end: int | None = None  # when the current busy period ends [us]
+        self.busy_n = 0  # the heap insertion number of that end
         self.token = 0  # invalidates a scheduled busy end after a preemption
         self.act_seq = 0  # order of becoming active, for equal priorities
         self.busy_us = 0  # total running time [us], for occupancy

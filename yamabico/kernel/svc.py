@@ -6,6 +6,10 @@ and an SVC is a small frozen object it yields; RCS performs it and sends the
 result back into the generator. The set is closed: yielding anything else is a
 ``fault`` of the process (the rest of the machine keeps running).
 
+SVCs, ``Message`` and ``IoResult`` are frozen msgspec Structs without garbage
+collector tracking: a process builds one per call, and a Struct costs a fifth of
+a frozen dataclass to build (docs/kernel.md, "The hot path").
+
 Results:
 
 ========== =============================================================
@@ -19,8 +23,9 @@ Results:
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import TypeAlias
+
+import msgspec
 
 from yamabico.trace.events import Address
 
@@ -28,8 +33,7 @@ from yamabico.trace.events import Address
 Dest: TypeAlias = int | Address
 
 
-@dataclass(frozen=True, slots=True)
-class Wait:
+class Wait(msgspec.Struct, frozen=True, gc=False):
     """Free the processor until a message comes; free the last one received.
 
     "A process can go into the wait state by using 'wait' SVC to free the
@@ -37,8 +41,7 @@ class Wait:
     """
 
 
-@dataclass(frozen=True, slots=True)
-class Send:
+class Send(msgspec.Struct, frozen=True, gc=False):
     """Send ``data`` (0..255 bytes, the first byte is the key) to ``dst``.
 
     "A process can send a message in a buffer to another process by using a
@@ -49,15 +52,13 @@ class Send:
     data: bytes = b""
 
 
-@dataclass(frozen=True, slots=True)
-class Compute:
+class Compute(msgspec.Struct, frozen=True, gc=False):
     """Use the processor for ``us`` microseconds (preemptible)."""
 
     us: int
 
 
-@dataclass(frozen=True, slots=True)
-class Alarm:
+class Alarm(msgspec.Struct, frozen=True, gc=False):
     """Ask RCS to send the caller ``data`` after ``us`` microseconds.
 
     This is how a process gets a cycle time without waking itself: the message
@@ -68,8 +69,7 @@ class Alarm:
     data: bytes = b""
 
 
-@dataclass(frozen=True, slots=True)
-class Io:
+class Io(msgspec.Struct, frozen=True, gc=False):
     """Exchange ``data`` with the device ``device`` attached to the caller's PU.
 
     Devices are the robot's hardware (transducers, motor controllers); a device
@@ -84,8 +84,7 @@ SVC: TypeAlias = Wait | Send | Compute | Alarm | Io
 SVC_TYPES: tuple[type, ...] = (Wait, Send, Compute, Alarm, Io)
 
 
-@dataclass(frozen=True, slots=True)
-class Message:
+class Message(msgspec.Struct, frozen=True, gc=False):
     """A received message, as ``Wait`` returns it.
 
     ``sender`` is the sender's address: the paper's register A, "which can be
@@ -113,8 +112,7 @@ class Message:
         return self.sender[1] == 0
 
 
-@dataclass(frozen=True, slots=True)
-class IoResult:
+class IoResult(msgspec.Struct, frozen=True, gc=False):
     """What a device answered: a status and the bytes it returned."""
 
     status: str

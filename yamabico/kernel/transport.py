@@ -15,16 +15,15 @@ from typing import TYPE_CHECKING
 from yamabico.kernel.link import Direction, InFlight
 from yamabico.kernel.pu import ProcessingUnit
 from yamabico.kernel.svc import Message
-from yamabico.trace.events import (
-    WAIT,
-    Address,
-    BufAlloc,
-    BufFree,
-    LinkRx,
-    LinkTx,
-    MsgDeliver,
-    MsgReceive,
-    MsgSend,
+from yamabico.trace.events import WAIT, Address
+from yamabico.trace.records import (
+    R_BUF_ALLOC,
+    R_BUF_FREE,
+    R_LINK_RX,
+    R_LINK_TX,
+    R_MSG_DELIVER,
+    R_MSG_RECEIVE,
+    R_MSG_SEND,
 )
 
 if TYPE_CHECKING:
@@ -36,36 +35,21 @@ def alloc(m: Machine, pu: ProcessingUnit, size: int, msg: int) -> int:
     """Take a buffer for message ``msg`` from ``pu``'s pool (the caller checked it fits)."""
     buf = m.new_buf()
     pu.pool.take(buf, size)
-    m.sink.emit(BufAlloc(seq=m._take(), t=m.now_us, pu=pu.name, buf=buf, size=size, msg=msg))
+    m.rec((R_BUF_ALLOC, m.now_us, pu.name, buf, size, msg))
     return buf
 
 
 def free_buffer(m: Machine, pu: ProcessingUnit, buf: int) -> None:
     """Return a buffer to ``pu``'s pool and let anything waiting for one retry."""
     pu.pool.give(buf)
-    m.sink.emit(BufFree(seq=m._take(), t=m.now_us, pu=pu.name, buf=buf))
+    m.rec((R_BUF_FREE, m.now_us, pu.name, buf))
     if pu.backlog or pu.blocked_links:
         m.at(m.now_us, retry_waiting, m, pu)
 
 
 def emit_send(m: Machine, msg: int, src: Address, dst: Address, data: bytes, buf: int) -> None:
     """Record the creation of a message on its source PU."""
-    m.sink.emit(
-        MsgSend(
-            seq=m._take(),
-            t=m.now_us,
-            pu=src[0],
-            msg=msg,
-            src_pu=src[0],
-            src_pid=src[1],
-            dst_pu=dst[0],
-            dst_pid=dst[1],
-            len=len(data),
-            key=data[0] if data else None,
-            data=data.hex(),
-            buf=buf,
-        )
-    )
+    m.rec((R_MSG_SEND, m.now_us, src[0], msg, src[1], dst[0], dst[1], data, buf))
 
 
 def deliver(
@@ -73,7 +57,7 @@ def deliver(
 ) -> None:
     """Queue a message for its receiver; a waiting receiver becomes active."""
     proc.queue.append((msg, src, data, buf))
-    m.sink.emit(MsgDeliver(seq=m._take(), t=m.now_us, pu=pu.name, msg=msg, pid=proc.pid, buf=buf))
+    m.rec((R_MSG_DELIVER, m.now_us, pu.name, msg, proc.pid, buf))
     if proc.state == WAIT and not proc.faulted:
         m.activate(proc, pu, "message", msg)
 
@@ -82,7 +66,7 @@ def receive(m: Machine, proc: Process, pu: ProcessingUnit) -> Message:
     """Take the head of ``proc``'s queue: the result of its ``Wait``."""
     msg, src, data, buf = proc.queue.popleft()
     proc.current_buf = buf
-    m.sink.emit(MsgReceive(seq=m._take(), t=m.now_us, pu=pu.name, msg=msg, pid=proc.pid))
+    m.rec((R_MSG_RECEIVE, m.now_us, pu.name, msg, proc.pid))
     return Message(sender=src, data=data, msg=msg)
 
 
@@ -110,16 +94,7 @@ def start_tx(m: Machine, direction: Direction) -> None:
     item = direction.queue.popleft()
     direction.on_wire = item
     direction.arrived = False
-    m.sink.emit(
-        LinkTx(
-            seq=m._take(),
-            t=m.now_us,
-            pu=direction.src_pu,
-            msg=item.msg,
-            link=direction.name,
-            to_pu=direction.dst_pu,
-        )
-    )
+    m.rec((R_LINK_TX, m.now_us, direction.src_pu, item.msg, direction.name, direction.dst_pu))
     m.at(m.now_us + direction.latency_us(len(item.data)), arrive, m, direction)
 
 
@@ -138,16 +113,7 @@ def arrive(m: Machine, direction: Direction) -> None:
 def land(m: Machine, direction: Direction, dst_pu: ProcessingUnit, item: InFlight) -> None:
     """Move an arrived message into a destination buffer and free its source buffer."""
     buf = alloc(m, dst_pu, len(item.data), item.msg)
-    m.sink.emit(
-        LinkRx(
-            seq=m._take(),
-            t=m.now_us,
-            pu=dst_pu.name,
-            msg=item.msg,
-            link=direction.name,
-            from_pu=direction.src_pu,
-        )
-    )
+    m.rec((R_LINK_RX, m.now_us, dst_pu.name, item.msg, direction.name, direction.src_pu))
     free_buffer(m, m.pus[direction.src_pu], item.src_buf)
     deliver(m, dst_pu, m.process(item.dst), item.msg, item.src, item.data, buf)
     direction.on_wire = None

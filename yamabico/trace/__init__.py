@@ -21,7 +21,7 @@ from yamabico.trace.events import (
     State,
     Svc,
 )
-from yamabico.trace.sink import ListSink, NullSink, Sink
+from yamabico.trace.sink import BatchSink, EventSink, ListSink, NullSink, Sink
 
 if TYPE_CHECKING:
     from yamabico.trace.reader import LogReader, MalformedEventError, open_log
@@ -48,9 +48,11 @@ def __getattr__(name: str) -> Any:
 
 __all__ = [
     "FORMAT_VERSION",
+    "BatchSink",
     "BufAlloc",
     "BufFree",
     "Event",
+    "EventSink",
     "Fault",
     "LinkRx",
     "LinkTx",
