@@ -9,7 +9,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from yamabico.fuzz.scenario import build_machine, parse_scenario
-from yamabico.sim.recording import CountingSink, Summary
+from yamabico.sim.recording import Summary
 from yamabico.trace.writer import McapWriter, interrupt_guard
 
 
@@ -24,8 +24,7 @@ def record_fuzz(text: str, seed: int, path: Path, *, duration_us: int | None = N
         seed=seed,
         extra_metadata={"duration_us": str(until)},
     ) as writer:
-        counting = CountingSink(writer)
-        machine = build_machine(scenario, seed=seed, sink=counting)
+        machine = build_machine(scenario, seed=seed, sink=writer)
         with interrupt_guard(lambda: machine.stop("interrupted")):
             reason = machine.run(until, max_events=scenario.max_events)
         return Summary(
@@ -33,6 +32,6 @@ def record_fuzz(text: str, seed: int, path: Path, *, duration_us: int | None = N
             reason=reason,
             t_end_us=machine.now_us,
             events=machine.events_emitted,
-            messages=counting.messages,
+            messages=machine.messages_sent,
             occupancy=machine.occupancy(),
         )

@@ -19,7 +19,6 @@ import msgspec
 from yamabico.sim.build import build
 from yamabico.sim.channels import MOTION, OBSTACLES, POSE, SONAR, WORLD, schema
 from yamabico.sim.scenario import Scenario
-from yamabico.trace.events import Event, MsgSend
 from yamabico.trace.writer import McapWriter, interrupt_guard
 
 
@@ -33,19 +32,6 @@ class Summary:
     events: int = 0
     messages: int = 0
     occupancy: dict[str, float] = field(default_factory=dict)
-
-
-class CountingSink:
-    """A sink in front of the writer that counts the messages sent."""
-
-    def __init__(self, writer: McapWriter) -> None:
-        self.writer = writer
-        self.messages = 0
-
-    def emit(self, event: Event) -> None:
-        if type(event) is MsgSend:
-            self.messages += 1
-        self.writer.emit(event)
 
 
 class _ChannelWriter:
@@ -85,8 +71,7 @@ def record(
             for topic in topics:
                 writer.add_channel(topic, schema(topic))
             observer = _ChannelWriter(writer)
-        counting = CountingSink(writer)
-        run = build(scenario, seed, sink=counting, observer=observer, on_tick=on_progress)
+        run = build(scenario, seed, sink=writer, observer=observer, on_tick=on_progress)
         with interrupt_guard(lambda: run.machine.stop("interrupted")):
             reason = run.machine.run(until)
         m = run.machine
@@ -95,6 +80,6 @@ def record(
             reason=reason,
             t_end_us=m.now_us,
             events=m.events_emitted,
-            messages=counting.messages,
+            messages=m.messages_sent,
             occupancy=m.occupancy(),
         )

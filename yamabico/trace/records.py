@@ -191,7 +191,8 @@ def _run_end(r: list[Any], i: int, seq: int) -> Event:
     return RunEnd(seq=seq, t=r[i + 1], pu=r[i + 2], reason=r[i + 3], t_end=r[i + 4])
 
 
-_BUILD: Final[tuple[_Build, ...]] = (
+#: The builder of each record code: ``BUILD[code](records, i, seq)`` is an event.
+BUILD: Final[tuple[_Build, ...]] = (
     _proc,
     _state,
     _svc,
@@ -212,7 +213,7 @@ _BUILD: Final[tuple[_Build, ...]] = (
 
 def iter_events(seq: int, records: list[Any]) -> Iterator[Event]:
     """The events of one batch, as Structs; ``seq`` is the first record's."""
-    build, width = _BUILD, WIDTH
+    build, width = BUILD, WIDTH
     i, end = 0, len(records)
     while i < end:
         code = records[i]
@@ -225,7 +226,7 @@ def events(seq: int, records: list[Any]) -> list[Event]:
     """The events of one batch, as a list of Structs."""
     out: list[Event] = []
     add = out.append
-    build, width = _BUILD, WIDTH
+    build, width = BUILD, WIDTH
     i, end = 0, len(records)
     while i < end:
         code = records[i]

@@ -45,18 +45,21 @@ from __future__ import annotations
 
 import os
 import signal
+import struct
 from collections.abc import Callable, Iterator, Mapping
 from contextlib import contextmanager
 from types import FrameType, TracebackType
 from typing import Any, BinaryIO, Final
 
 import msgspec
+from mcap.records import MessageIndex
 from mcap.writer import LIBRARY_IDENTIFIER, CompressionType, Writer
 
 from yamabico import __version__
 from yamabico.errors import YamabicoError
 from yamabico.trace import events
 from yamabico.trace.events import Event, RunEnd
+from yamabico.trace.records import BUILD, WIDTH
 
 EVENTS_TOPIC: Final = "/rcs/events"
 EVENTS_SCHEMA_NAME: Final = "yamabico.trace.Event"
@@ -75,6 +78,9 @@ _NS_PER_US: Final = 1000
 _U32: Final = 0xFFFFFFFF
 _U64_MAX: Final = 2**64 - 1
 _RESERVED_KEYS: Final = ("format_version", "scenario", "seed", "yamabico_version")
+#: A message record's head: opcode 0x05, length, channel id, sequence, log and publish time.
+_MESSAGE_HEAD: Final = struct.Struct("<BQHIQQ").pack
+_MESSAGE_OPCODE: Final = 0x05
 
 
 def _canonical_json(obj: Any) -> bytes:
@@ -130,7 +136,11 @@ class McapWriter:
         self._pending = 0  # uncompressed bytes in the chunk in progress
         self._channel_id = self._register(EVENTS_TOPIC, EVENTS_SCHEMA_NAME, events.json_schema())
         self._encode = msgspec.json.Encoder().encode
-        self._add = self._writer.add_message
+        # The mcap Writer's per-message path costs about 2 us a message; messages are
+        # appended to its chunk builder here instead, byte for byte as add_message
+        # would (pinned by the golden logs), and its statistics kept the same way.
+        self._stats = self._writer._Writer__statistics  # type: ignore[attr-defined]
+        self._chunk = self._writer._Writer__chunk_builder  # type: ignore[attr-defined]
         self._emitting = False
         self._closed = False
         self.events_written = 0
@@ -142,18 +152,61 @@ class McapWriter:
     def emit(self, event: Event) -> None:
         """Write one kernel event as one message on ``/rcs/events``."""
         self._emitting = True
-        data = self._encode(event)
         t_ns = event.t * _NS_PER_US
         if not 0 <= t_ns <= _U64_MAX:
             # MCAP times are u64; the JSON keeps the true value for the verifier.
             t_ns = 0 if t_ns < 0 else _U64_MAX
-        self._add(self._channel_id, t_ns, data, t_ns, event.seq & _U32)
+        self._append(self._channel_id, t_ns, self._encode(event), event.seq & _U32)
         self.last_event = event
         self.events_written += 1
+        self._emitting = False
+
+    def emit_batch(self, seq: int, records: list[Any]) -> None:
+        """Write a batch of the kernel's records (``yamabico.trace.sink.BatchSink``)."""
+        self._emitting = True
+        build, width, encode, append = BUILD, WIDTH, self._encode, self._append
+        channel = self._channel_id
+        i, end = 0, len(records)
+        event: Event | None = None
+        while i < end:
+            code = records[i]
+            event = build[code](records, i, seq)
+            i += width[code]
+            t_ns = event.t * _NS_PER_US
+            if not 0 <= t_ns <= _U64_MAX:
+                t_ns = 0 if t_ns < 0 else _U64_MAX
+            append(channel, t_ns, encode(event), seq & _U32)
+            seq += 1
+            self.events_written += 1
+        if event is not None:
+            self.last_event = event
+        self._emitting = False
+
+    def _append(self, channel_id: int, t_ns: int, data: bytes, sequence: int) -> None:
+        """Add one message to the chunk in progress, as ``Writer.add_message`` does."""
+        stats = self._stats
+        if stats.message_count == 0 or t_ns < stats.message_start_time:
+            stats.message_start_time = t_ns
+        if t_ns > stats.message_end_time:
+            stats.message_end_time = t_ns
+        stats.channel_message_counts[channel_id] += 1
+        stats.message_count += 1
+        chunk = self._chunk
+        if chunk.num_messages == 0 or t_ns < chunk.message_start_time:
+            chunk.message_start_time = t_ns
+        if t_ns > chunk.message_end_time:
+            chunk.message_end_time = t_ns
+        out = chunk.record_writer._buffer
+        index = chunk.message_indices.get(channel_id)
+        if index is None:
+            index = chunk.message_indices[channel_id] = MessageIndex(channel_id, [])
+        index.records.append((t_ns, out.tell()))
+        chunk.num_messages += 1
+        out.write(_MESSAGE_HEAD(_MESSAGE_OPCODE, 22 + len(data), channel_id, sequence, t_ns, t_ns))
+        out.write(data)
         self._pending += len(data) + _MESSAGE_OVERHEAD
         if self._pending > self._chunk_size:
             self.flush()
-        self._emitting = False
 
     # -- extra channels (the simulator's /sim/* topics) --------------------
 
@@ -175,10 +228,7 @@ class McapWriter:
         t_ns = min(max(t_us * _NS_PER_US, 0), _U64_MAX)
         seq = self._channel_seq[channel_id]
         self._channel_seq[channel_id] = seq + 1
-        self._add(channel_id, t_ns, data, t_ns, seq & _U32)
-        self._pending += len(data) + _MESSAGE_OVERHEAD
-        if self._pending > self._chunk_size:
-            self.flush()
+        self._append(channel_id, t_ns, data, seq & _U32)
 
     def _register(self, topic: str, schema_name: str, schema: dict[str, Any]) -> int:
         data = _canonical_json(schema)
