@@ -10,7 +10,7 @@ import pytest
 
 from yamabico.fuzz.ops import OpCompute, OpSend, OpSleep, OpWait
 from yamabico.fuzz.scenario import FuzzScenario, JobSpec, LinkSpec, ProcessSpec, PuSpec
-from yamabico.kernel import Compute, Send, Wait, calls, fast, transport
+from yamabico.kernel import Send, Wait, calls, transport
 from yamabico.kernel.machine import Machine
 from yamabico.kernel.pu import ProcessingUnit
 from yamabico.trace.events import ACTIVE, OK, WAIT
@@ -104,18 +104,15 @@ def _plant_buffer_ids_recycled(monkeypatch: pytest.MonkeyPatch) -> None:
 def plant(monkeypatch: pytest.MonkeyPatch, bug: str) -> None:
     """Plant one kernel bug by name, in the general handlers.
 
-    The fast path inlines what these bugs patch, so it is routed to the general
-    handlers here; that both paths give the same events is the differential test's
+    The fast path inlines what these bugs patch, so machines run on the general
+    path here; that both paths give the same events is the differential test's
     business (tests/kernel/test_fast_path.py).
     """
-    for kind in (Wait, Send, Compute):
-        monkeypatch.setitem(fast.HANDLERS, kind, calls.HANDLERS[kind])
+    monkeypatch.setattr(Machine, "FAST_DEFAULT", False)
     if bug == "buffer-not-freed":
         monkeypatch.setitem(calls.HANDLERS, Wait, _wait_without_free)
-        monkeypatch.setitem(fast.HANDLERS, Wait, _wait_without_free)
     elif bug == "send-to-self-accepted":
         monkeypatch.setitem(calls.HANDLERS, Send, _send_accepting_self)
-        monkeypatch.setitem(fast.HANDLERS, Send, _send_accepting_self)
     elif bug == "lower-priority-dispatched":
         monkeypatch.setattr(ProcessingUnit, "push_ready", _push_ready_lowest_first)
     elif bug == "message-delivered-twice":
@@ -167,8 +164,7 @@ def _top_ready_newest_first(self: ProcessingUnit) -> Any:
 
 def plant_fifo_reversed(monkeypatch: pytest.MonkeyPatch) -> None:
     """A bug no invariant sees: equal priorities run newest first (the model sees it)."""
-    for kind in (Wait, Send, Compute):
-        monkeypatch.setitem(fast.HANDLERS, kind, calls.HANDLERS[kind])
+    monkeypatch.setattr(Machine, "FAST_DEFAULT", False)
     monkeypatch.setattr(ProcessingUnit, "push_ready", _push_ready_newest_first)
     monkeypatch.setattr(ProcessingUnit, "top_ready", _top_ready_newest_first)
 

@@ -139,7 +139,10 @@ def send(m: Machine, proc: Process, pu: ProcessingUnit, svc: Send) -> Any:
         m._act = act
         target.act_seq = act
         heappush(pu.ready, (-target.priority, act, dst))
-        m._dirty.append(pu)
+        if target.priority > proc.priority:
+            # Only a higher priority can change this PU's dispatch: the sender is
+            # running, so settling this PU for a lower one would do nothing.
+            m._dirty.append(pu)
     return OK
 
 

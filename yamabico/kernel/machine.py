@@ -29,17 +29,16 @@ from yamabico.kernel.costs import CostModel
 from yamabico.kernel.device import DeviceHandler
 from yamabico.kernel.fast import HANDLERS as FAST_HANDLERS
 from yamabico.kernel.link import Direction, link_name
+from yamabico.kernel.loop import FLUSH_FIELDS, fast_loop
 from yamabico.kernel.process import Context, Process, Program
 from yamabico.kernel.pu import ProcessingUnit
-from yamabico.kernel.svc import Compute, Send, Wait
+from yamabico.kernel.svc import Compute, Message, Send, Wait
 from yamabico.trace.events import ACTIVE, RUNNING, Address
-from yamabico.trace.records import R_FAULT, R_PROC, R_RUN_END, R_STATE
+from yamabico.trace.records import R_FAULT, R_MSG_RECEIVE, R_PROC, R_RUN_END, R_STATE
 from yamabico.trace.sink import Sink, as_batch_sink
 
 Action = Callable[..., None]
 
-#: Fields in the record buffer before it is handed to the sink (~3,000 events).
-FLUSH_FIELDS = 1 << 14
 _NO_LIMIT = 1 << 62
 
 
@@ -53,10 +52,14 @@ class Machine:
             Dropped when None.
         trace: False builds no events at all (for users who only want the
             simulation); ``events_emitted`` and ``max_events`` still count them.
-        fast: False carries every SVC out through the general handlers and
-            schedules every busy period on the heap (the reference the fast
-            path is tested against; the events are the same).
+        fast: False carries every SVC out through the general handlers, settles
+            the dispatcher through its general methods and schedules every busy
+            period on the heap: the reference the fast path is tested against
+            (the events are the same). None: ``FAST_DEFAULT``.
     """
+
+    #: Whether machines use the fast path unless told (tests of the general path set it).
+    FAST_DEFAULT = True
 
     def __init__(
         self,
@@ -64,7 +67,7 @@ class Machine:
         sink: Sink | None = None,
         *,
         trace: bool = True,
-        fast: bool = True,
+        fast: bool | None = None,
     ) -> None:
         if not trace and sink is not None:
             raise MachineError("a machine with trace=False builds no events: give it no sink")
@@ -73,8 +76,8 @@ class Machine:
         self.sink = sink  # as given; the kernel hands its batches to _sink
         self._sink = as_batch_sink(sink)
         self._trace = trace and self._sink is not None
-        self._fast = fast
-        self._handlers = FAST_HANDLERS if fast else calls.HANDLERS
+        self._fast = self.FAST_DEFAULT if fast is None else fast
+        self._handlers = FAST_HANDLERS if self._fast else calls.HANDLERS
         self.now_us = 0
         self.pus: dict[str, ProcessingUnit] = {}
         self.links: list[tuple[str, Direction, Direction]] = []
@@ -233,23 +236,10 @@ class Machine:
         return reason
 
     def _loop(self, until_us: int, limit: int) -> str:
-        """The event loop: pop the next action, carry it out, settle the dispatcher.
-
-        Discussion (run-ahead): when the action is the end of a process's busy
-        period and its next busy period would be the very next thing on the heap
-        (nothing else due before it, or at the same instant with an earlier
-        insertion number), the loop carries it out at once instead of pushing it
-        and popping it again. The checks made before each pop are made the same,
-        so the events, their order and ``now_us`` are exactly those of the plain
-        loop (``fast=False``).
-        """
+        """The event loop: pop the next action, carry it out, settle the dispatcher."""
+        if self._fast:
+            return fast_loop(self, until_us, limit)
         heap = self._heap
-        pop = heapq.heappop
-        push = heapq.heappush
-        busy_done = self._busy_action
-        advance = self._advance
-        dirty = self._dirty
-        ahead = self._fast
         while True:
             if self._stop_reason is not None:
                 return self._stop_reason
@@ -260,42 +250,10 @@ class Machine:
             if heap[0][0] > until_us:
                 self.now_us = until_us
                 return "duration"
-            t_us, _, action, args = pop(heap)
+            t_us, _, action, args = heapq.heappop(heap)
             self.now_us = t_us
-            if action is busy_done:
-                proc, token = args
-                if token == proc.token and not proc.faulted:
-                    proc.busy_end = None
-                    pu = proc.unit
-                    end = advance(proc, pu)
-                    while end >= 0:
-                        token = proc.token
-                        n = proc.busy_n
-                        if dirty:
-                            self._settle()
-                        if (
-                            ahead
-                            and token == proc.token
-                            and end <= until_us
-                            and self._stop_reason is None
-                            and self._count < limit
-                            and (
-                                not heap
-                                or heap[0][0] > end
-                                or (heap[0][0] == end and heap[0][1] > n)
-                            )
-                        ):
-                            self.now_us = end
-                            proc.busy_end = None
-                            if len(self._buf) > FLUSH_FIELDS:
-                                self.flush()
-                            end = advance(proc, pu)
-                        else:
-                            push(heap, (end, n, busy_done, (proc, token)))
-                            break
-            else:
-                action(*args)
-            if dirty:
+            action(*args)
+            if self._dirty:
                 self._settle()
             if len(self._buf) > FLUSH_FIELDS:
                 self.flush()
@@ -398,10 +356,83 @@ class Machine:
     # -- the dispatcher -------------------------------------------------------------------
 
     def _settle(self) -> None:
+        """Re-dispatch every PU marked dirty, in the order they were marked."""
+        if not self._fast:
+            dirty = self._dirty
+            while dirty:
+                self._reschedule(dirty.pop(0))
+            return
+        self._settle_fast()
+
+    def _settle_fast(self) -> None:
+        """``_settle`` with ``_reschedule``, ``top_ready`` and ``_dispatch`` inlined.
+
+        The same steps in the same order as the general methods (the differential
+        test holds them to it); a preemption still goes through ``_preempt``.
+        """
         dirty = self._dirty
+        heap = self._heap
+        pop = heapq.heappop
         while dirty:
             pu = dirty.pop(0)
-            self._reschedule(pu)
+            ready = pu.ready
+            procs = pu.procs
+            while ready:
+                _, act, pid = ready[0]
+                top = procs[pid]
+                if top.state != ACTIVE or top.act_seq != act or top.faulted:
+                    pop(ready)  # a stale entry (lazy deletion)
+                    continue
+                running = pu.running
+                if running is not None:
+                    if top.priority <= running.priority:
+                        break  # no time slicing: equal or lower never preempts
+                    # _preempt, written out
+                    now = self.now_us
+                    if running.busy_end is not None:
+                        running.remaining_us = running.busy_end - now
+                        running.busy_end = None
+                        running.token += 1  # its scheduled busy end is now stale
+                    self._count += 1
+                    if self._trace:
+                        self._ext(
+                            (R_STATE, now, pu.name, running.pid, RUNNING, ACTIVE, "preempt", None)
+                        )
+                    ran = now - pu.run_start
+                    pu.busy_us += ran
+                    running.busy_us += ran
+                    pu.running = None
+                    running.state = ACTIVE
+                    dirty.append(pu)
+                    self._act += 1
+                    running.act_seq = self._act
+                    heapq.heappush(ready, (-running.priority, self._act, running.pid))
+                pop(ready)
+                now = self.now_us
+                name = pu.name
+                self._count += 1
+                if self._trace:
+                    self._ext((R_STATE, now, name, pid, ACTIVE, RUNNING, "dispatch", None))
+                top.state = RUNNING
+                pu.running = top
+                pu.run_start = now
+                if top.receiving:
+                    top.receiving = False
+                    msg, src, data, buf = top.queue.popleft()
+                    top.current_buf = buf
+                    self._count += 1
+                    if self._trace:
+                        self._ext((R_MSG_RECEIVE, now, name, msg, pid))
+                    top.resume = Message(src, data, msg)
+                owed = top.remaining_us + pu.costs.switch_us
+                top.remaining_us = 0
+                if owed > 0:
+                    end = now + owed
+                    top.busy_end = end
+                    self._n += 1
+                    heapq.heappush(heap, (end, self._n, self._busy_action, (top, top.token)))
+                elif self._advance(top, pu) >= 0:
+                    self._push_busy(top)
 
     def _reschedule(self, pu: ProcessingUnit) -> None:
         while True:
