@@ -27,7 +27,7 @@ from yamabico.trace.events import (
     WAIT,
     Address,
 )
-from yamabico.trace.records import R_COMPUTE, R_SEND, R_SVC, R_WAIT
+from yamabico.trace.records import R_ALARM, R_COMPUTE, R_SEND, R_SEND_TO, R_SVC, R_WAIT
 
 if TYPE_CHECKING:
     from yamabico.kernel.machine import Machine
@@ -137,8 +137,10 @@ def _send(m: Machine, proc: Process, pu: ProcessingUnit, svc: Send) -> str:
         status = OK
     size = len(data) if isinstance(data, bytes | bytearray) else None
     key = data[0] if isinstance(data, bytes | bytearray) and data else None
-    dst_arg = list(target) if not isinstance(target, str) else _dst_arg(svc.dst)
-    m.rec((R_SEND, m.now_us, pu.name, proc.pid, dst_arg, size, key, status))
+    if isinstance(target, str):
+        m.rec((R_SEND, m.now_us, pu.name, proc.pid, _dst_arg(svc.dst), size, key, status))
+    else:
+        m.rec((R_SEND_TO, m.now_us, pu.name, proc.pid, target[0], target[1], size, key, status))
     if status != OK:
         return status
     assert not isinstance(target, str)  # status OK means resolved
@@ -167,7 +169,7 @@ def _alarm(m: Machine, proc: Process, pu: ProcessingUnit, svc: Alarm) -> str:
     status = OK if ok_us and ok_data else EINVAL
     size = len(data) if isinstance(data, bytes | bytearray) else None
     us_arg = svc.us if isinstance(svc.us, int) else repr(svc.us)
-    _record(m, pu, proc, "alarm", {"us": us_arg, "len": size}, status)
+    m.rec((R_ALARM, m.now_us, pu.name, proc.pid, us_arg, size, status))
     if status == OK:
         m.at(m.now_us + svc.us, transport.rcs_send, m, proc.ctx.address, bytes(data))
     return status

@@ -29,7 +29,7 @@ from yamabico.trace.records import (
     R_MSG_DELIVER,
     R_MSG_RECEIVE,
     R_MSG_SEND,
-    R_SEND,
+    R_SEND_TO,
     R_STATE,
     R_WAIT,
 )
@@ -126,7 +126,7 @@ def send(m: Machine, proc: Process, pu: ProcessingUnit, svc: Send) -> Any:
     m._count += 5 if wakes else 4
     if m._trace:
         # fmt: off
-        m._ext((R_SEND, now, name, pid, [name, dst], size, key, OK,
+        m._ext((R_SEND_TO, now, name, pid, name, dst, size, key, OK,
                 R_BUF_ALLOC, now, name, buf, size, msg,
                 R_MSG_SEND, now, name, msg, pid, name, dst, data, buf,
                 R_MSG_DELIVER, now, name, msg, dst, buf))

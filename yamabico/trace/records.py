@@ -24,6 +24,8 @@ Layouts (each record starts with its code; ``t`` is virtual time [us])::
     R_WAIT        t pu pid                          svc "wait", args {}, status ok
     R_COMPUTE     t pu pid us status                svc "compute", args {"us": us}
     R_SEND        t pu pid dst len key status       svc "send", args {dst, len, key}
+    R_SEND_TO     t pu pid dst_pu dst_pid len key status   the same, dst [dst_pu, dst_pid]
+    R_ALARM       t pu pid us len status            svc "alarm", args {us, len}
     R_BUF_ALLOC   t pu buf size msg
     R_BUF_FREE    t pu buf
     R_MSG_SEND    t pu msg src_pid dst_pu dst_pid data buf   (data: the bytes)
@@ -72,9 +74,11 @@ R_LINK_TX: Final = 11
 R_LINK_RX: Final = 12
 R_FAULT: Final = 13
 R_RUN_END: Final = 14
+R_SEND_TO: Final = 15
+R_ALARM: Final = 16
 
 #: Fields of each record, its code included.
-WIDTH: Final[tuple[int, ...]] = (9, 8, 7, 4, 6, 8, 6, 4, 9, 6, 5, 6, 6, 5, 5)
+WIDTH: Final[tuple[int, ...]] = (9, 8, 7, 4, 6, 8, 6, 4, 9, 6, 5, 6, 6, 5, 5, 9, 7)
 
 _Build = Callable[[list[Any], int, int], Event]
 
@@ -137,6 +141,30 @@ def _send(r: list[Any], i: int, seq: int) -> Event:
         svc="send",
         args={"dst": r[i + 4], "len": r[i + 5], "key": r[i + 6]},
         status=r[i + 7],
+    )
+
+
+def _send_to(r: list[Any], i: int, seq: int) -> Event:
+    return Svc(
+        seq=seq,
+        t=r[i + 1],
+        pu=r[i + 2],
+        pid=r[i + 3],
+        svc="send",
+        args={"dst": [r[i + 4], r[i + 5]], "len": r[i + 6], "key": r[i + 7]},
+        status=r[i + 8],
+    )
+
+
+def _alarm(r: list[Any], i: int, seq: int) -> Event:
+    return Svc(
+        seq=seq,
+        t=r[i + 1],
+        pu=r[i + 2],
+        pid=r[i + 3],
+        svc="alarm",
+        args={"us": r[i + 4], "len": r[i + 5]},
+        status=r[i + 6],
     )
 
 
@@ -208,6 +236,8 @@ BUILD: Final[tuple[_Build, ...]] = (
     _link_rx,
     _fault,
     _run_end,
+    _send_to,
+    _alarm,
 )
 
 
