@@ -59,7 +59,7 @@ from yamabico import __version__
 from yamabico.errors import YamabicoError
 from yamabico.trace import events
 from yamabico.trace.events import Event, RunEnd
-from yamabico.trace.records import BUILD, WIDTH
+from yamabico.trace.records import events as events_of
 
 EVENTS_TOPIC: Final = "/rcs/events"
 EVENTS_SCHEMA_NAME: Final = "yamabico.trace.Event"
@@ -135,7 +135,9 @@ class McapWriter:
         self._channel_seq: dict[int, int] = {}
         self._pending = 0  # uncompressed bytes in the chunk in progress
         self._channel_id = self._register(EVENTS_TOPIC, EVENTS_SCHEMA_NAME, events.json_schema())
-        self._encode = msgspec.json.Encoder().encode
+        encoder = msgspec.json.Encoder()
+        self._encode = encoder.encode
+        self._encode_lines = encoder.encode_lines
         # The mcap Writer's per-message path costs about 2 us a message; messages are
         # appended to its chunk builder here instead, byte for byte as add_message
         # would (pinned by the golden logs), and its statistics kept the same way.
@@ -162,24 +164,23 @@ class McapWriter:
         self._emitting = False
 
     def emit_batch(self, seq: int, records: list[Any]) -> None:
-        """Write a batch of the kernel's records (``yamabico.trace.sink.BatchSink``)."""
+        """Write a batch of the kernel's records (``yamabico.trace.sink.BatchSink``).
+
+        The batch's events are encoded in one call, as lines (JSON never holds a raw
+        newline), which costs half as much as one call per event.
+        """
         self._emitting = True
-        build, width, encode, append = BUILD, WIDTH, self._encode, self._append
-        channel = self._channel_id
-        i, end = 0, len(records)
-        event: Event | None = None
-        while i < end:
-            code = records[i]
-            event = build[code](records, i, seq)
-            i += width[code]
+        batch = events_of(seq, records)
+        lines = self._encode_lines(batch).split(b"\n")
+        append, channel = self._append, self._channel_id
+        for event, data in zip(batch, lines, strict=False):
             t_ns = event.t * _NS_PER_US
             if not 0 <= t_ns <= _U64_MAX:
                 t_ns = 0 if t_ns < 0 else _U64_MAX
-            append(channel, t_ns, encode(event), seq & _U32)
-            seq += 1
-            self.events_written += 1
-        if event is not None:
-            self.last_event = event
+            append(channel, t_ns, data, event.seq & _U32)
+        if batch:
+            self.last_event = batch[-1]
+            self.events_written += len(batch)
         self._emitting = False
 
     def _append(self, channel_id: int, t_ns: int, data: bytes, sequence: int) -> None:
