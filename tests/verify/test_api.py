@@ -6,6 +6,7 @@ import json
 import subprocess
 import sys
 import xml.etree.ElementTree as ET
+from typing import Any
 
 import networkx as nx
 import pytest
@@ -135,3 +136,35 @@ def test_verify_log_reports_progress_up_to_the_last_event(
     report = api.verify_log(path, on_progress=seen.append)
     assert report.ok
     assert seen == [*range(10, len(events) + 1, 10), len(events)]
+
+
+def test_verify_batches_reports_as_verify_on_the_same_events() -> None:
+    from yamabico.kernel import Compute, Context, Machine, Send, Wait
+    from yamabico.trace.sink import ListSink
+    from yamabico.verify.api import verify_batches
+
+    def ping(ctx: Context) -> Any:
+        yield Send(2, b"\x00")
+        while True:
+            msg = yield Wait()
+            yield Compute(50)
+            yield Send(msg.sender, b"\x00")
+
+    def pong(ctx: Context) -> Any:
+        while True:
+            msg = yield Wait()
+            yield Send(msg.sender, b"\x01")
+
+    sink = ListSink()
+    m = Machine(sink=sink)
+    m.add_pu("a", pool_bytes=64)
+    m.add_process("a", 1, "ping", ping, priority=2)
+    m.add_process("a", 2, "pong", pong, priority=1)
+    m.run(20_000)
+    batches = list(sink.batches())
+    report = verify_batches(batches)
+    assert report.complete and report.events == m.events_emitted
+    assert report == verify(sink.events)
+    # A batch without its run_end: incomplete, as with the events.
+    cut = verify_batches(batches[:-1] if len(batches) > 1 else [(0, batches[0][1][:-5])])
+    assert not cut.complete

@@ -4,9 +4,11 @@ from __future__ import annotations
 
 import os
 from collections.abc import Callable, Iterable, Iterator
+from typing import Any
 
 from yamabico.trace.events import Event
 from yamabico.trace.reader import open_log
+from yamabico.trace.records import iter_events
 from yamabico.verify.checker import Checker
 from yamabico.verify.invariants import parse_only
 from yamabico.verify.report import Report
@@ -34,6 +36,22 @@ def verify(
     if not report.complete and report.problem is None:
         report.problem = "the log does not end with run_end"
     return report
+
+
+def verify_batches(
+    batches: Iterable[tuple[int, list[Any]]],
+    *,
+    window_ms: int = 1000,
+    only: Iterable[str] | None = None,
+) -> Report:
+    """Check every invariant over batches of the kernel's compact records.
+
+    ``batches`` are ``(first seq, records)`` pairs as a ``BatchSink`` receives them
+    (``ListSink.batches()``); the events are built one batch at a time as the pass
+    goes, never all at once.
+    """
+    events = (event for seq, records in batches for event in iter_events(seq, records))
+    return verify(events, window_ms=window_ms, only=only)
 
 
 PROGRESS_EVERY = 50_000  # events between two progress reports
