@@ -123,17 +123,25 @@ def send(m: Machine, proc: Process, pu: ProcessingUnit, svc: Send) -> Any:
     target.queue.append((msg, proc.address, data, buf))
     key = data[0] if data else None
     wakes = target.state == WAIT and not target.faulted
-    m._count += 5 if wakes else 4
-    if m._trace:
-        # fmt: off
-        m._ext((R_SEND_TO, now, name, pid, name, dst, size, key, OK,
-                R_BUF_ALLOC, now, name, buf, size, msg,
-                R_MSG_SEND, now, name, msg, pid, name, dst, data, buf,
-                R_MSG_DELIVER, now, name, msg, dst, buf))
-        # fmt: on
-        if wakes:
-            m._ext((R_STATE, now, name, dst, WAIT, ACTIVE, "message", msg))
-    if wakes:
+    if not wakes:
+        m._count += 4
+        if m._trace:
+            # fmt: off
+            m._ext((R_SEND_TO, now, name, pid, name, dst, size, key, OK,
+                    R_BUF_ALLOC, now, name, buf, size, msg,
+                    R_MSG_SEND, now, name, msg, pid, name, dst, data, buf,
+                    R_MSG_DELIVER, now, name, msg, dst, buf))
+            # fmt: on
+    else:
+        m._count += 5
+        if m._trace:
+            # fmt: off
+            m._ext((R_SEND_TO, now, name, pid, name, dst, size, key, OK,
+                    R_BUF_ALLOC, now, name, buf, size, msg,
+                    R_MSG_SEND, now, name, msg, pid, name, dst, data, buf,
+                    R_MSG_DELIVER, now, name, msg, dst, buf,
+                    R_STATE, now, name, dst, WAIT, ACTIVE, "message", msg))
+            # fmt: on
         target.state = ACTIVE
         act = m._act + 1
         m._act = act

@@ -410,9 +410,6 @@ class Machine:
                 pop(ready)
                 now = self.now_us
                 name = pu.name
-                self._count += 1
-                if self._trace:
-                    self._ext((R_STATE, now, name, pid, ACTIVE, RUNNING, "dispatch", None))
                 top.state = RUNNING
                 pu.running = top
                 pu.run_start = now
@@ -420,10 +417,17 @@ class Machine:
                     top.receiving = False
                     msg, src, data, buf = top.queue.popleft()
                     top.current_buf = buf
+                    self._count += 2
+                    if self._trace:
+                        # fmt: off
+                        self._ext((R_STATE, now, name, pid, ACTIVE, RUNNING, "dispatch", None,
+                                   R_MSG_RECEIVE, now, name, msg, pid))
+                        # fmt: on
+                    top.resume = Message(src, data, msg)
+                else:
                     self._count += 1
                     if self._trace:
-                        self._ext((R_MSG_RECEIVE, now, name, msg, pid))
-                    top.resume = Message(src, data, msg)
+                        self._ext((R_STATE, now, name, pid, ACTIVE, RUNNING, "dispatch", None))
                 owed = top.remaining_us + pu.costs.switch_us
                 top.remaining_us = 0
                 if owed > 0:
