@@ -29,12 +29,12 @@ from yamabico.kernel.costs import CostModel
 from yamabico.kernel.device import DeviceHandler
 from yamabico.kernel.fast import HANDLERS as FAST_HANDLERS
 from yamabico.kernel.link import Direction, link_name
-from yamabico.kernel.loop import FLUSH_FIELDS, fast_loop
+from yamabico.kernel.loop import FLUSH_FIELDS, fast_loop, settle_fast
 from yamabico.kernel.process import Context, Process, Program
 from yamabico.kernel.pu import ProcessingUnit
-from yamabico.kernel.svc import Compute, Message, Send, Wait
+from yamabico.kernel.svc import Compute, Send, Wait
 from yamabico.trace.events import ACTIVE, RUNNING, Address
-from yamabico.trace.records import R_FAULT, R_MSG_RECEIVE, R_PROC, R_RUN_END, R_STATE
+from yamabico.trace.records import R_FAULT, R_PROC, R_RUN_END, R_STATE
 from yamabico.trace.sink import Sink, as_batch_sink
 
 Action = Callable[..., None]
@@ -362,81 +362,7 @@ class Machine:
             while dirty:
                 self._reschedule(dirty.pop(0))
             return
-        self._settle_fast()
-
-    def _settle_fast(self) -> None:
-        """``_settle`` with ``_reschedule``, ``top_ready`` and ``_dispatch`` inlined.
-
-        The same steps in the same order as the general methods (the differential
-        test holds them to it); a preemption still goes through ``_preempt``.
-        """
-        dirty = self._dirty
-        heap = self._heap
-        pop = heapq.heappop
-        while dirty:
-            pu = dirty.pop(0)
-            ready = pu.ready
-            procs = pu.procs
-            while ready:
-                _, act, pid = ready[0]
-                top = procs[pid]
-                if top.state != ACTIVE or top.act_seq != act or top.faulted:
-                    pop(ready)  # a stale entry (lazy deletion)
-                    continue
-                running = pu.running
-                if running is not None:
-                    if top.priority <= running.priority:
-                        break  # no time slicing: equal or lower never preempts
-                    # _preempt, written out
-                    now = self.now_us
-                    if running.busy_end is not None:
-                        running.remaining_us = running.busy_end - now
-                        running.busy_end = None
-                        running.token += 1  # its scheduled busy end is now stale
-                    self._count += 1
-                    if self._trace:
-                        self._ext(
-                            (R_STATE, now, pu.name, running.pid, RUNNING, ACTIVE, "preempt", None)
-                        )
-                    ran = now - pu.run_start
-                    pu.busy_us += ran
-                    running.busy_us += ran
-                    pu.running = None
-                    running.state = ACTIVE
-                    dirty.append(pu)
-                    self._act += 1
-                    running.act_seq = self._act
-                    heapq.heappush(ready, (-running.priority, self._act, running.pid))
-                pop(ready)
-                now = self.now_us
-                name = pu.name
-                top.state = RUNNING
-                pu.running = top
-                pu.run_start = now
-                if top.receiving:
-                    top.receiving = False
-                    msg, src, data, buf = top.queue.popleft()
-                    top.current_buf = buf
-                    self._count += 2
-                    if self._trace:
-                        # fmt: off
-                        self._ext((R_STATE, now, name, pid, ACTIVE, RUNNING, "dispatch", None,
-                                   R_MSG_RECEIVE, now, name, msg, pid))
-                        # fmt: on
-                    top.resume = Message(src, data, msg)
-                else:
-                    self._count += 1
-                    if self._trace:
-                        self._ext((R_STATE, now, name, pid, ACTIVE, RUNNING, "dispatch", None))
-                owed = top.remaining_us + pu.costs.switch_us
-                top.remaining_us = 0
-                if owed > 0:
-                    end = now + owed
-                    top.busy_end = end
-                    self._n += 1
-                    heapq.heappush(heap, (end, self._n, self._busy_action, (top, top.token)))
-                elif self._advance(top, pu) >= 0:
-                    self._push_busy(top)
+        settle_fast(self)
 
     def _reschedule(self, pu: ProcessingUnit) -> None:
         while True:
