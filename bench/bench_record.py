@@ -5,7 +5,7 @@ Writer gets N payloads already encoded (the same bytes McapWriter will produce)
 and their times; McapWriter gets the event objects and encodes them itself.
 Goal (issue 2): McapWriter at >= 0.7x the raw Writer's messages per second.
 
-    python bench/bench_record.py [--events 200000] [--repeat 3]
+    python bench/bench_record.py [--events 200000] [--repeat 3]   (wall and CPU time)
 """
 
 from __future__ import annotations
@@ -111,20 +111,20 @@ def synthetic_events(n: int) -> Iterator[Event]:
     yield ev.RunEnd(seq=seq, t=t, pu=a, reason="duration", t_end=t)
 
 
-def record_ours(path: str, events: list[Event]) -> float:
-    """Seconds for McapWriter to record ``events``."""
-    start = time.perf_counter()
+def record_ours(path: str, events: list[Event]) -> tuple[float, float]:
+    """Wall and CPU seconds for McapWriter to record ``events``."""
+    start, cpu = time.perf_counter(), time.process_time()
     writer = McapWriter(path, scenario_name="bench", scenario_text="", seed=0)
     emit = writer.emit
     for event in events:
         emit(event)
     writer.close()
-    return time.perf_counter() - start
+    return time.perf_counter() - start, time.process_time() - cpu
 
 
-def record_raw(path: str, payloads: list[bytes], times_ns: list[int]) -> float:
-    """Seconds for the raw mcap Writer to write the same payloads."""
-    start = time.perf_counter()
+def record_raw(path: str, payloads: list[bytes], times_ns: list[int]) -> tuple[float, float]:
+    """Wall and CPU seconds for the raw mcap Writer to write the same payloads."""
+    start, cpu = time.perf_counter(), time.process_time()
     with open(path, "wb") as f:
         writer = Writer(f, chunk_size=DEFAULT_CHUNK_SIZE, compression=CompressionType.ZSTD)
         writer.start()
@@ -134,7 +134,7 @@ def record_raw(path: str, payloads: list[bytes], times_ns: list[int]) -> float:
         for i, (data, t_ns) in enumerate(zip(payloads, times_ns, strict=True)):
             add(channel, t_ns, data, t_ns, i)
         writer.finish()  # type: ignore[no-untyped-call]
-    return time.perf_counter() - start
+    return time.perf_counter() - start, time.process_time() - cpu
 
 
 def main() -> None:
@@ -151,16 +151,25 @@ def main() -> None:
         f"{n} events, mean payload {sum(map(len, payloads)) / n:.0f} bytes, "
         f"chunk {DEFAULT_CHUNK_SIZE // 1024} KiB zstd; best of {args.repeat}"
     )
-    best_ours = best_raw = float("inf")
+    inf = float("inf")
+    best_ours, best_raw = [inf, inf], [inf, inf]  # wall, cpu
     with tempfile.TemporaryDirectory() as tmp:
         ours, raw = os.path.join(tmp, "ours.mcap"), os.path.join(tmp, "raw.mcap")
         for _ in range(args.repeat):
-            best_raw = min(best_raw, record_raw(raw, payloads, times_ns))
-            best_ours = min(best_ours, record_ours(ours, events))
+            for best, took in (
+                (best_raw, record_raw(raw, payloads, times_ns)),
+                (best_ours, record_ours(ours, events)),
+            ):
+                best[0], best[1] = min(best[0], took[0]), min(best[1], took[1])
         sizes = os.path.getsize(ours), os.path.getsize(raw)
-    print(f"raw mcap Writer   {n / best_raw:>10,.0f} msg/s   ({sizes[1]:,} bytes)")
-    print(f"McapWriter        {n / best_ours:>10,.0f} msg/s   ({sizes[0]:,} bytes)")
-    print(f"ratio             {best_raw / best_ours:.2f}x   (goal >= 0.70)")
+    print(f"{'':16s} {'wall msg/s':>12s} {'cpu msg/s':>12s}")
+    for name, best, size in (
+        ("raw mcap Writer", best_raw, sizes[1]),
+        ("McapWriter", best_ours, sizes[0]),
+    ):
+        print(f"{name:16s} {n / best[0]:>12,.0f} {n / best[1]:>12,.0f}   ({size:,} bytes)")
+    ratio_wall, ratio_cpu = best_raw[0] / best_ours[0], best_raw[1] / best_ours[1]
+    print(f"ratio            {ratio_wall:11.2f}x {ratio_cpu:11.2f}x   (goal >= 0.70)")
 
 
 if __name__ == "__main__":
