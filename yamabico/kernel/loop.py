@@ -5,14 +5,16 @@ calls it and settles the dispatcher; the end of a busy period is the action
 ``Machine._busy_done``, which calls ``Machine._advance``: let the pending SVC take
 effect, step the program to its next SVC, schedule the end of that SVC's cost.
 Here that step is written out in the loop itself (the same statements as
-``_advance``, one Python call fewer per SVC), and it is followed by *run-ahead*:
+``_advance``, one Python call fewer per SVC; a ``Compute``'s effect too), and it is
+followed by *run-ahead*:
 when the process's next busy period would be the very next action of the heap
 anyway (nothing due before its end, nothing due at the same instant with an
 earlier insertion number), the loop makes the checks it makes before every pop
 (a stop, ``max_events``, the duration), settles the dispatcher and goes on with
 that process at once, without pushing the busy end and popping it again. The
 insertion number is taken when the plain loop would take it, so whatever is
-scheduled later keeps its place. A process busy for a long stretch of SVCs that
+scheduled later keeps its place; ``busy_end`` is set only when something could read
+it (a settle that may preempt, or the push). A process busy for a long stretch of SVCs that
 nothing can interrupt runs through it in one pass of this inner loop.
 
 A chooser (a choice at each tie of the heap between actions due at the same
@@ -27,8 +29,8 @@ from typing import TYPE_CHECKING, Any, Final
 
 from yamabico.kernel import calls
 from yamabico.kernel.svc import Compute, Message, Send, Wait
-from yamabico.trace.events import ACTIVE, RUNNING
-from yamabico.trace.records import R_MSG_RECEIVE, R_STATE
+from yamabico.trace.events import ACTIVE, OK, RUNNING
+from yamabico.trace.records import R_COMPUTE, R_MSG_RECEIVE, R_STATE
 
 if TYPE_CHECKING:
     from yamabico.kernel.machine import Machine
@@ -71,7 +73,16 @@ def fast_loop(m: Machine, until_us: int, limit: int) -> str:
                     # -- Machine._advance, written out
                     svc = proc.pending
                     value: Any
-                    if svc is not None:
+                    if svc is None:
+                        value = proc.resume
+                        proc.resume = None
+                    elif type(svc) is Compute and type(svc.us) is int and svc.us >= 0:
+                        proc.pending = None  # fast.compute, written out
+                        m._count += 1
+                        if trace:
+                            m._ext((R_COMPUTE, now, pu.name, proc.pid, svc.us, OK))
+                        value = OK
+                    else:
                         proc.pending = None
                         result = handlers[type(svc)](m, proc, pu, svc)
                         if result is _BLOCKED or proc.faulted:
@@ -82,9 +93,6 @@ def fast_loop(m: Machine, until_us: int, limit: int) -> str:
                                 proc.resume = result
                                 break  # it woke a higher-priority process: preempted now
                         value = result
-                    else:
-                        value = proc.resume
-                        proc.resume = None
                     try:
                         nxt: Any = proc.gen.send(value)
                     except StopIteration:
@@ -114,26 +122,29 @@ def fast_loop(m: Machine, until_us: int, limit: int) -> str:
                         cost = general
                     proc.pending = nxt
                     end = now + cost
-                    proc.busy_end = end
                     n = m._n + 1
                     m._n = n
                     # -- run-ahead, or schedule the end as the plain loop does
                     token = proc.token
                     if dirty:
+                        proc.busy_end = end
                         settle_fast(m)
+                        if token != proc.token:
+                            push(heap, (end, n, busy_done, (proc, token)))
+                            break
+                        proc.busy_end = None
                     if (
-                        token == proc.token
-                        and end <= until_us
+                        end <= until_us
                         and m._stop_reason is None
                         and m._count < limit
                         and (not heap or heap[0][0] > end or (heap[0][0] == end and heap[0][1] > n))
                     ):
                         now = end
                         m.now_us = end
-                        proc.busy_end = None
                         if trace and len(m._buf) > FLUSH_FIELDS:
                             m.flush()
                         continue
+                    proc.busy_end = end
                     push(heap, (end, n, busy_done, (proc, token)))
                     break
         if dirty:
