@@ -50,6 +50,7 @@ def fast_loop(m: Machine, until_us: int, limit: int) -> str:
     handlers = m._handlers
     dirty = m._dirty
     trace = m._trace
+    flush_at = m._flush_at
     while True:
         if m._stop_reason is not None:
             return m._stop_reason
@@ -133,6 +134,8 @@ def fast_loop(m: Machine, until_us: int, limit: int) -> str:
                             push(heap, (end, n, busy_done, (proc, token)))
                             break
                         proc.busy_end = None
+                    if trace and len(m._buf) > flush_at:
+                        m.flush()  # as the plain loop does after each action
                     if (
                         end <= until_us
                         and m._stop_reason is None
@@ -141,15 +144,13 @@ def fast_loop(m: Machine, until_us: int, limit: int) -> str:
                     ):
                         now = end
                         m.now_us = end
-                        if trace and len(m._buf) > FLUSH_FIELDS:
-                            m.flush()
                         continue
                     proc.busy_end = end
                     push(heap, (end, n, busy_done, (proc, token)))
                     break
         if dirty:
             settle_fast(m)
-        if trace and len(m._buf) > FLUSH_FIELDS:
+        if trace and len(m._buf) > flush_at:
             m.flush()
 
 

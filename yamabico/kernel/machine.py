@@ -75,6 +75,9 @@ class Machine:
         self.rng = random.Random(seed)
         self.sink = sink  # as given; the kernel hands its batches to _sink
         self._sink = as_batch_sink(sink)
+        # An emit-only sink gets each action's events at its end, as before batches
+        # existed: it may stop the machine (a divergence, a property) exactly there.
+        self._flush_at = FLUSH_FIELDS if self._sink is sink else 0
         self._trace = trace and self._sink is not None
         self._fast = self.FAST_DEFAULT if fast is None else fast
         self._handlers = FAST_HANDLERS if self._fast else calls.HANDLERS
@@ -255,7 +258,7 @@ class Machine:
             action(*args)
             if self._dirty:
                 self._settle()
-            if len(self._buf) > FLUSH_FIELDS:
+            if len(self._buf) > self._flush_at:
                 self.flush()
 
     @property

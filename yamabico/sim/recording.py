@@ -58,7 +58,7 @@ class Watch(Protocol):
 class _Watched:
     """The sink and observer of a watched recording: write, then show the watch."""
 
-    def __init__(self, sink: Sink, observer: Observer | None, watch: Watch) -> None:
+    def __init__(self, sink: EventSink, observer: Observer | None, watch: Watch) -> None:
         self.sink, self.observer, self.watch = sink, observer, watch
 
     def emit(self, event: Event) -> None:

@@ -15,7 +15,9 @@ on:
 
 A sink with only ``emit(event)`` (:class:`EventSink`, the protocol of earlier
 versions) still works: the kernel wraps it in :class:`EventAdapter`, which builds
-the event Structs and hands them over one at a time. ``Sink`` is either.
+the event Structs and hands them over one at a time, at the end of each action of
+the kernel (so a sink that stops the machine stops it where it did before batches
+existed). ``Sink`` is either.
 """
 
 from __future__ import annotations
