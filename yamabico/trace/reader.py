@@ -39,8 +39,17 @@ import msgspec
 
 from yamabico.errors import NotALogError
 from yamabico.trace import events
-from yamabico.trace.events import Event, RunEnd
-from yamabico.trace.loghead import check_length, corrupt, note_channel, read_body, read_head
+from yamabico.trace.events import Event, RunEnd, Svc
+from yamabico.trace.loghead import (
+    MAX_NESTING,
+    check_length,
+    corrupt,
+    nesting,
+    note_channel,
+    open_file,
+    read_body,
+    read_head,
+)
 from yamabico.trace.mcapfile import (
     CHANNEL,
     CHUNK,
@@ -62,6 +71,11 @@ from yamabico.trace.writer import EVENTS_TOPIC, START_TIME_KEY
 
 #: The largest kernel event: the biggest real one is well under 2 KiB.
 MAX_EVENT_BYTES: Final = 2**20
+#: The shortest JSON of an svc event with empty strings, zeros and its ``args`` left out.
+_LEANEST_SVC: Final = len('{"kind":"svc","seq":0,"t":0,"pu":"","pid":0,"svc":"","status":""}')
+#: A message this short cannot hold an svc event whose args nest MAX_NESTING deep (each
+#: level costs at least 2 bytes), so the reader looks no further into it.
+_SHALLOW_BYTES: Final = MESSAGE_HEAD + _LEANEST_SVC + len(',"args":') + 2 * MAX_NESTING - 1
 
 _decode_event = msgspec.json.Decoder(Event).decode
 _decode_any = msgspec.json.Decoder().decode
@@ -105,6 +119,10 @@ class LogReader:
         self._data_start = head.data_start
         self._finished = head.finished  # the file ends with a footer and the magic
         self._events_channel_known = head.events_channel_known  # the summary lists /rcs/events
+        #: What the reader worked around to read the log (a corrupt summary section).
+        self.notes: list[str] = [head.note] if head.note is not None else []
+        #: The file ends before its first chunk: no events, maybe no scenario either.
+        self.cut_in_head = head.cut
         self._complete: bool | None = None
         self._problem: str | None = None
         self._pass_cut: str | None = None
@@ -155,7 +173,7 @@ class LogReader:
                         continue
                     try:
                         obj = _decode_any(block[body + MESSAGE_HEAD : pos])
-                    except msgspec.DecodeError as exc:
+                    except (msgspec.DecodeError, RecursionError) as exc:
                         raise NotALogError(
                             f"{self.path}: message {sequence} on {channels[channel]} "
                             f"(chunk at byte {offset}) is not valid JSON: {exc}"
@@ -204,6 +222,7 @@ class LogReader:
         unpack_record = RECORD.unpack_from
         unpack_fields = MESSAGE_FIELDS.unpack_from
         largest = MAX_EVENT_BYTES + MESSAGE_HEAD
+        shallow, deepest = _SHALLOW_BYTES, MAX_NESTING
         for offset, block in self._blocks():
             out: list[Event | tuple[str, int, Any]] = []
             add = out.append
@@ -236,18 +255,31 @@ class LogReader:
                                     "it is too large",
                                 )
                             try:
-                                add(decode(block[body + MESSAGE_HEAD : pos]))
+                                e = decode(block[body + MESSAGE_HEAD : pos])
                             except msgspec.DecodeError as exc:
                                 raise self._bad_event(
                                     block, body, offset, count + len(out) - messages, str(exc)
                                 ) from None
+                            except RecursionError:
+                                e = None
+                            if e is None or (
+                                length > shallow and type(e) is Svc and nesting(e.args) >= deepest
+                            ):
+                                raise self._bad_event(
+                                    block,
+                                    body,
+                                    offset,
+                                    count + len(out) - messages,
+                                    f"it is nested more than {MAX_NESTING} levels deep",
+                                )
+                            add(e)
                             continue
                         other[channel] = other.get(channel, 0) + 1
                         if channel in selected:
                             _, sequence, log_time = unpack_fields(block, body)
                             try:
                                 obj = decode_any(block[body + MESSAGE_HEAD : pos])
-                            except msgspec.DecodeError as exc:
+                            except (msgspec.DecodeError, RecursionError) as exc:
                                 raise NotALogError(
                                     f"{self.path}: message {sequence} on {channels[channel]} "
                                     f"(chunk at byte {offset}) is not valid JSON: {exc}"
@@ -314,15 +346,7 @@ class LogReader:
     # -- opening -------------------------------------------------------------
 
     def _open(self) -> BinaryIO:
-        path = self.path
-        if os.path.isdir(path):
-            raise NotALogError(f"{path} is a directory, not a log file")
-        try:
-            return open(path, "rb")
-        except FileNotFoundError:
-            raise NotALogError(f"{path}: no such file") from None
-        except OSError as exc:
-            raise NotALogError(f"{path}: cannot read it ({exc.strerror})") from None
+        return open_file(self.path)
 
     # -- streaming -------------------------------------------------------------
 
