@@ -26,7 +26,7 @@ from yamabico.sim.foxglove import FoxgloveScene
 from yamabico.sim.scenario import Scenario
 from yamabico.trace.events import Event, MsgSend
 from yamabico.trace.foxglove import FoxgloveLog
-from yamabico.trace.sink import Sink
+from yamabico.trace.sink import EventSink
 from yamabico.trace.writer import McapWriter, interrupt_guard
 
 
@@ -58,7 +58,7 @@ class Watch(Protocol):
 class _Watched:
     """The sink and observer of a watched recording: write, then show the watch."""
 
-    def __init__(self, sink: Sink, observer: Observer | None, watch: Watch) -> None:
+    def __init__(self, sink: EventSink, observer: Observer | None, watch: Watch) -> None:
         self.sink, self.observer, self.watch = sink, observer, watch
 
     def emit(self, event: Event) -> None:
@@ -74,7 +74,7 @@ class _Watched:
 class CountingSink:
     """A sink in front of the writer that counts the messages sent."""
 
-    def __init__(self, writer: McapWriter, sink: Sink | None = None) -> None:
+    def __init__(self, writer: McapWriter, sink: EventSink | None = None) -> None:
         """``sink``: where the events go on to (default: ``writer`` itself)."""
         self.writer = writer
         self._emit = (writer if sink is None else sink).emit
