@@ -67,11 +67,13 @@ class Recorder:
         n = len(choice.options)
         pick = self.prefix[i] if i < len(self.prefix) else self.fallback(choice, i)
         pick = pick if 0 <= pick < n else 0
-        self.points.append(
-            Point(choice.label, choice.kind, choice.options, pick, len(self.sink.events))
-        )
-        if self.stop is not None and self.machine is not None and self.stop(i, choice):
-            self.machine.stop("pruned")
+        m = self.machine
+        mark = 0 if m is None else m.events_emitted  # the seq of the next event
+        self.points.append(Point(choice.label, choice.kind, choice.options, pick, mark))
+        if self.stop is not None and m is not None:
+            m.flush()  # the events so far reach the sink: the follower reads them
+            if self.stop(i, choice):
+                m.stop("pruned")
         return pick
 
 
@@ -131,7 +133,7 @@ def run_once(
     recorder.machine = machine
     if follower is not None:  # sees the points and events as the run goes
         follower.out_points = recorder.points
-        follower.events = sink.events
+        follower.sink = sink
     failed: list[str] = []
     detail = ""
     try:

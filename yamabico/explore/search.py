@@ -104,7 +104,7 @@ class _Sleeper:
         self.at: dict[int, dict[str, frozenset[str]]] = {}  # point -> sleep set there
         self.reduce = reduce
         self.out_points: list[Any] = []
-        self.events: list[Any] = []
+        self.sink: Any = None  # the run's ListSink (its events so far)
 
     def stop(self, i: int, choice: Choice) -> bool:
         """Called by the recorder at point ``i`` (already recorded): cut it or go on."""
@@ -112,7 +112,7 @@ class _Sleeper:
             return False
         if i >= self.start and i >= 1:  # wake what the stretch since point i-1 touched
             prev = self.out_points[i - 1]
-            here = footprint_of(self.events[prev.mark : self.out_points[i].mark])
+            here = footprint_of(self.sink.events[prev.mark : self.out_points[i].mark])
             if prev.kind == ORDER:
                 here.add(prev.options[prev.pick])
             self.sleeping = {k: f for k, f in self.sleeping.items() if not f & here}

@@ -137,14 +137,16 @@ def touch_key(action: Any, args: tuple[Any, ...]) -> str:
     return WORLD
 
 
-def choice_loop(m: Machine, until_us: int, limit: int | None, chooser: Chooser) -> str:
+def choice_loop(m: Machine, until_us: int, limit: int, chooser: Chooser) -> str:
     """The general event loop, asking ``chooser`` at every tie between PUs."""
+    from yamabico.kernel.loop import FLUSH_FIELDS  # here: loop -> calls -> transport -> us
+
     heap = m._heap
     pop = heapq.heappop
     while True:
         if m._stop_reason is not None:
             return m._stop_reason
-        if limit is not None and m.events_emitted >= limit:
+        if m.events_emitted >= limit:
             return "max_events"
         if not heap:
             return "idle"
@@ -159,6 +161,8 @@ def choice_loop(m: Machine, until_us: int, limit: int | None, chooser: Chooser) 
         entry[2](*entry[3])
         if m._dirty:
             m._settle()
+        if len(m._buf) > FLUSH_FIELDS:
+            m.flush()
 
 
 def _pick(heap: list[Any], first: Any, chooser: Chooser, t_us: int) -> Any:
