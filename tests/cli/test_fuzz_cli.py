@@ -72,13 +72,11 @@ def test_the_same_seed_writes_the_same_counterexample(
     assert a.read_bytes() == b.read_bytes()
 
 
-def test_quiet_prints_one_line(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    code, out, err = run_main(
-        ["fuzz", "--quiet", "--examples", "20", "--out", str(tmp_path)], capsys
-    )
-    assert code == 0
-    assert out == "ok: no invariant failed\n"
-    assert err == ""
+def test_quiet_prints_nothing_the_exit_code_is_the_result(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    code, out, err = run_main(["fuzz", "-q", "--examples", "20", "--out", str(tmp_path)], capsys)
+    assert (code, out, err) == (0, "", "")
 
 
 @pytest.mark.parametrize(

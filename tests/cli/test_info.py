@@ -35,7 +35,7 @@ def test_info_summarises_a_complete_log(tmp_path: Path) -> None:
         "seed       5",
         "yamabico   0.1.0",
         "complete   yes (run_end: duration)",
-        "time span  0 .. 2,100 us (0.002100 s)",
+        "time span  0 .. 2,100 us (0.002 s)",
         "events     37",
     ]
     assert "messages   2 sent (msg_send)" in lines

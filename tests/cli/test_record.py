@@ -41,9 +41,9 @@ def test_default_scenario_and_output_path(
 ) -> None:
     monkeypatch.chdir(tmp_path)
     (tmp_path / "logs").mkdir()
-    code, out, err = run(["record", "--quiet", "--duration", "5"], capsys)
+    code, out, err = run(["record", "--duration", "5"], capsys)
     assert code == 0, err
-    assert (tmp_path / "logs" / "maze-s0.mcap").is_file()
+    assert (tmp_path / "logs" / "maze-s0-5s.mcap").is_file()  # the name says the duration
     assert "run_end    duration at 5.000 s" in out
 
 
@@ -65,7 +65,8 @@ def test_missing_or_read_only_output_folder_is_one_line(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     code, _out, err = run(["record", "corridor", "-o", str(tmp_path / "no" / "x.mcap")], capsys)
-    assert code == 2 and err.startswith("error: output folder") and err.count("\n") == 1
+    assert code == 2 and err.count("\n") == 1
+    assert err.startswith("error: cannot write") and "does not exist" in err
     locked = tmp_path / "locked"
     locked.mkdir()
     locked.chmod(0o500)

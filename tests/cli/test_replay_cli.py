@@ -122,7 +122,7 @@ def test_no_verify_skips_the_audit(
         (["replay", "missing.mcap", "--save", "x.rrd"], "error: missing.mcap: no such file"),
         (["replay", "{log}", "--serve", "--connect", "9876"], "either --serve or --connect"),
         (["replay", "{log}", "--connect", "localhost:1"], "give a URL"),
-        (["replay", "{log}", "--save", "/no/such/dir/x.rrd"], "no directory"),
+        (["replay", "{log}", "--save", "/no/such/dir/x.rrd"], "does not exist"),
     ],
 )
 def test_bad_input_is_one_line_and_exit_2(

@@ -189,8 +189,8 @@ def test_verify_random_bytes_exit_2(tmp_path: Path, capsys: pytest.CaptureFixtur
     path = tmp_path / "noise.mcap"
     path.write_bytes(bytes(range(256)) * 10)
     code, out, err = run(["verify", str(path)], capsys)
-    assert code == 2 and out == ""
-    assert err.startswith("error:") and "Traceback" not in err
+    assert code == 2 and "unreadable" in out  # an entry of the report, not an abort
+    assert err.startswith("error:") and err.count("\n") == 1 and "Traceback" not in err
 
 
 def test_verify_a_missing_file_exits_2(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
@@ -238,7 +238,8 @@ def test_verify_huge_fields_are_an_error_or_a_failed_invariant(
     assert code in codes, (out[:300], err)
     assert "Traceback" not in err
     if code == 2:
-        assert err.startswith("error:") and out == ""
+        assert err.startswith("error:")
+        assert "error" in json.loads(out)["logs"][0]
     else:
         assert json.loads(out)["ok"] is (code == 0)
 

@@ -9,6 +9,7 @@ from typing import Any
 
 import pytest
 
+from yamabico.outputs import OutputError
 from yamabico.replay import sink
 from yamabico.replay.sink import (
     ReplayTargetError,
@@ -70,7 +71,7 @@ def test_flags(tmp_path: Path) -> None:
 def test_bad_flags_are_user_errors(tmp_path: Path) -> None:
     with pytest.raises(ReplayTargetError, match="either --serve or --connect"):
         plan("a.mcap", serve=True, connect="9876")
-    with pytest.raises(ReplayTargetError, match="no directory"):
+    with pytest.raises(OutputError, match="does not exist"):
         plan("a.mcap", save=tmp_path / "missing" / "x.rrd")
     with pytest.raises(ReplayTargetError, match="give a URL"):
         connect_url("localhost:9876")

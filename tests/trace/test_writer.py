@@ -137,8 +137,10 @@ def test_each_complete_chunk_is_on_disk_before_close(tmp_path: Path) -> None:
     for event in run:
         writer.emit(event)
     snapshot = tmp_path / "snapshot.mcap"
-    snapshot.write_bytes(path.read_bytes())  # what a hard kill now would leave
+    assert not path.exists()  # written beside its name until it is finished
+    snapshot.write_bytes(Path(writer.part_path).read_bytes())  # what a hard kill now would leave
     writer.close()
+    assert path.exists() and not Path(writer.part_path).exists()
     with open_log(snapshot) as log:
         read = list(log.events())
         assert not log.complete
@@ -303,7 +305,9 @@ def test_a_hard_kill_leaves_every_complete_chunk_readable(tmp_path: Path) -> Non
     assert proc.stdout is not None and proc.stdout.readline() == b"ready\n"
     proc.kill()
     proc.wait()
-    with open_log(path) as log:
+    assert not path.exists()  # no half log under the user's name
+    (part,) = tmp_path.glob("killed.mcap.*.part")
+    with open_log(part) as log:
         assert (log.metadata["seed"], log.scenario_text) == ("7", "x = 1\n")
         read = list(log.events())
         assert not log.complete

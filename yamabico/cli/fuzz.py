@@ -11,18 +11,21 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import click
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
+from yamabico.cli.options import json_option, quiet_option
+from yamabico.cli.textout import count, echo_json, stdout_is_terminal
 from yamabico.errors import YamabicoError
 from yamabico.trace.events import KINDS
 
 if TYPE_CHECKING:
     from yamabico.fuzz.campaign import CampaignResult
     from yamabico.fuzz.campaign import Progress as CampaignProgress
+    from yamabico.fuzz.counterexample import CounterexampleFiles
 
 EXIT_OK = 0
 EXIT_FAILED = 1
@@ -41,8 +44,8 @@ def _report(console: Console, result: CampaignResult) -> None:
     cfg = result.config
     rate = result.examples / result.elapsed_s if result.elapsed_s > 0 else 0.0
     console.print(
-        f"{result.examples} examples, seed {cfg.seed}, {result.elapsed_s:.1f} s "
-        f"({rate:.0f} examples/s, {cov.events:,} kernel events)"
+        f"{count(result.examples)} examples, seed {cfg.seed}, {result.elapsed_s:.1f} s "
+        f"({count(round(rate))} examples/s, {count(cov.events)} kernel events)"
     )
     never_kinds = cov.kinds_never()
     console.print(
@@ -66,6 +69,45 @@ def _report(console: Console, result: CampaignResult) -> None:
     unchecked = [i for i in PROGRAM_RULES if i not in cfg.invariants]
     if unchecked:
         console.print(f"not checked (rules about programs, not RCS): {', '.join(unchecked)}")
+
+
+def result_obj(result: CampaignResult, files: CounterexampleFiles | None) -> dict[str, Any]:
+    """``fuzz --json``: the campaign as one JSON object (shape in the README)."""
+    from yamabico.fuzz.campaign import PROGRAM_RULES
+    from yamabico.fuzz.scenario import process_count, total_ops
+
+    cov, cfg = result.coverage, result.config
+    obj: dict[str, Any] = {
+        "ok": result.ok,
+        "examples": result.examples,
+        "seed": cfg.seed,
+        "elapsed_s": round(result.elapsed_s, 3),
+        "kernel_events": cov.events,
+        "kinds_seen": sorted(cov.kinds),
+        "kinds_never": cov.kinds_never(),
+        "invariants_at_risk": cov.exercised(cfg.invariants),
+        "invariants_never_at_risk": cov.never_at_risk(cfg.invariants),
+        "statuses": {s: n for s, n in cov.statuses.most_common() if n},
+        "statuses_never": cov.statuses_never(),
+        "not_checked": [i for i in PROGRAM_RULES if i not in cfg.invariants],
+        "failure": None,
+    }
+    failure = result.failure
+    if failure is not None and files is not None:
+        scn = failure.scenario
+        obj["failure"] = {
+            "failed": list(failure.failed),
+            "found_at": result.found_at,
+            "shrinks": result.shrinks,
+            "processes": process_count(scn),
+            "ops": total_ops(scn),
+            "jobs": len(scn.jobs),
+            "reasons": list(failure.reasons),
+            "log": str(files.log),
+            "scenario": str(files.scenario),
+            "commands": dict(files.commands()),
+        }
+    return obj
 
 
 def _check_out_dir(folder: Path) -> None:
@@ -107,8 +149,11 @@ def _check_out_dir(folder: Path) -> None:
     show_default=True,
     help="Where a counterexample is written.",
 )
-@click.option("--quiet", is_flag=True, help="No progress line and no coverage report.")
-def fuzz(examples: int, seed: int, max_events: int, out_dir: str, quiet: bool) -> None:
+@json_option
+@quiet_option
+def fuzz(
+    examples: int, seed: int, max_events: int, out_dir: str, as_json: bool, quiet: bool
+) -> None:
     """Fuzz the kernel with generated machines; shrink and save any counterexample.
 
     \b
@@ -124,7 +169,8 @@ def fuzz(examples: int, seed: int, max_events: int, out_dir: str, quiet: bool) -
 
     _check_out_dir(Path(out_dir))
     config = CampaignConfig(examples=examples, seed=seed, max_events=max_events)
-    out = Console(soft_wrap=True)  # commands must stay on one line to be copied
+    # Commands must stay on one line to be copied; piped, no colour and no padding.
+    out = Console(soft_wrap=True, highlight=False, no_color=not stdout_is_terminal())
     err = Console(stderr=True)
     if quiet or not err.is_terminal:
         result = run_campaign(config)
@@ -144,15 +190,21 @@ def fuzz(examples: int, seed: int, max_events: int, out_dir: str, quiet: bool) -
                 bar.update(task, completed=p.examples, description=_describe(p))
 
             result = run_campaign(config, on_progress=show)
-    if not quiet:
-        _report(out, result)
     failure = result.failure
-    if failure is None:
-        out.print("[green]no invariant failed[/]" if not quiet else "ok: no invariant failed")
+    files = None
+    if failure is not None:
+        files = write_counterexample(
+            failure.scenario, out_dir, failed=tuple(failure.failed), campaign_seed=seed
+        )
+    if as_json:
+        echo_json(result_obj(result, files))
+        raise click.exceptions.Exit(EXIT_OK if failure is None else EXIT_FAILED)
+    if quiet:
+        raise click.exceptions.Exit(EXIT_OK if failure is None else EXIT_FAILED)
+    _report(out, result)
+    if failure is None or files is None:
+        out.print("[green]no invariant failed[/]")
         raise click.exceptions.Exit(EXIT_OK)
-    files = write_counterexample(
-        failure.scenario, out_dir, failed=tuple(failure.failed), campaign_seed=seed
-    )
     scn = failure.scenario
     out.print(
         f"[red]FAILED[/] {', '.join(failure.failed)} at example {result.found_at}; "

@@ -8,13 +8,16 @@ processes it declares. A rich table on a terminal, plain text otherwise.
 from __future__ import annotations
 
 import sys
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
+from typing import Any
 
 import click
 from rich.console import Console
 from rich.table import Table
 
+from yamabico.cli.options import json_option, quiet_option
+from yamabico.cli.textout import count, echo_json, seconds
 from yamabico.trace import events as ev
 from yamabico.trace.reader import LogReader, open_log
 
@@ -93,7 +96,7 @@ def _span(s: LogSummary) -> str:
     if s.t_first_us is None or s.t_last_us is None:
         return "-"
     length_us = s.t_last_us - s.t_first_us
-    return f"{s.t_first_us:,} .. {s.t_last_us:,} us ({length_us / 1e6:.6f} s)"
+    return f"{count(s.t_first_us)} .. {count(s.t_last_us)} us ({seconds(length_us)})"
 
 
 def _facts(s: LogSummary) -> list[tuple[str, str]]:
@@ -111,9 +114,9 @@ def _facts(s: LogSummary) -> list[tuple[str, str]]:
         *extra,
         ("complete", status),
         ("time span", _span(s)),
-        ("events", f"{s.events:,}"),
-        ("messages", f"{s.messages_sent:,} sent (msg_send)"),
-        ("channels", ", ".join(f"{t} {n:,}" for t, n in s.channels.items()) or "-"),
+        ("events", count(s.events)),
+        ("messages", f"{count(s.messages_sent)} sent (msg_send)"),
+        ("channels", ", ".join(f"{t} {count(n)}" for t, n in s.channels.items()) or "-"),
     ]
 
 
@@ -122,9 +125,11 @@ _KNOWN_KEYS = ("format_version", "scenario", "seed", "yamabico_version")
 
 def render_plain(s: LogSummary) -> str:
     """The summary as plain text (for pipes and files)."""
-    lines = [f"{key:<10} {value}" for key, value in _facts(s)]
+    facts = _facts(s)
+    width = max(10, *(len(key) for key, _ in facts))  # extras may be longer
+    lines = [f"{key:<{width}} {value}".rstrip() for key, value in facts]
     lines.append("events by kind")
-    lines += [f"  {kind:<12} {count:>10,}" for kind, count in s.by_kind.items()]
+    lines += [f"  {kind:<12} {n:>10,}" for kind, n in s.by_kind.items()]
     lines.append(f"processes ({len(s.processes)})")
     if s.processes:
         lines.append(f"  {'pu':<10} {'pid':>3}  {'name':<12} {'priority':>8}  program")
@@ -147,8 +152,8 @@ def render_rich(s: LogSummary, console: Console) -> None:
     kinds = Table(title="events by kind", title_justify="left")
     kinds.add_column("kind")
     kinds.add_column("count", justify="right")
-    for kind, count in s.by_kind.items():
-        kinds.add_row(kind, f"{count:,}")
+    for kind, n in s.by_kind.items():
+        kinds.add_row(kind, f"{n:,}")
     console.print(kinds)
     procs = Table(title=f"processes ({len(s.processes)})", title_justify="left")
     for name, justify in (
@@ -164,9 +169,29 @@ def render_rich(s: LogSummary, console: Console) -> None:
     console.print(procs)
 
 
+def summary_obj(s: LogSummary) -> dict[str, Any]:
+    """``info --json``: the summary as one JSON object (shape in the README)."""
+    return {
+        "path": s.path,
+        "metadata": dict(s.metadata),
+        "complete": s.complete,
+        "problem": s.problem,
+        "run_end_reason": s.run_end_reason,
+        "events": s.events,
+        "by_kind": dict(s.by_kind),
+        "t_first_us": s.t_first_us,
+        "t_last_us": s.t_last_us,
+        "messages_sent": s.messages_sent,
+        "channels": dict(s.channels),
+        "processes": [asdict(p) for p in s.processes],
+    }
+
+
 @click.command("info")
 @click.argument("log", type=click.Path(path_type=Path))
-def info(log: Path) -> None:
+@json_option
+@quiet_option
+def info(log: Path, as_json: bool, quiet: bool) -> None:
     """Summarise a recorded LOG: scenario, seed, completeness, time span, events, processes.
 
     \b
@@ -175,6 +200,11 @@ def info(log: Path) -> None:
     """
     with open_log(log) as reader:
         summary = summarize(reader)
+    if as_json:
+        echo_json(summary_obj(summary))
+        return
+    if quiet:
+        return
     console = Console(highlight=False)
     if console.is_terminal:
         render_rich(summary, console)

@@ -7,12 +7,15 @@ not a yamabico log or carries no scenario.
 
 from __future__ import annotations
 
+from typing import Any
+
 import click
-from rich.console import Console
 from rich.markup import escape
 from rich.table import Table
 
-from yamabico.fuzz.reproduce import Divergence, reproduce
+from yamabico.cli.options import json_option, quiet_option
+from yamabico.cli.textout import count, echo_json, show
+from yamabico.fuzz.reproduce import Divergence, ReproduceResult, reproduce
 from yamabico.trace.events import Event, to_builtins
 
 EXIT_OK = 0
@@ -41,9 +44,33 @@ def side_by_side(d: Divergence) -> Table:
     return table
 
 
+def result_obj(result: ReproduceResult) -> dict[str, Any]:
+    """``reproduce --json``: the verdict as one JSON object (shape in the README)."""
+    d = result.divergence
+    return {
+        "path": result.path,
+        "scenario": result.scenario,
+        "seed": result.seed,
+        "identical": d is None,
+        "compared": result.compared,
+        "interrupted": result.interrupted,
+        "crash": result.crash,
+        "divergence": None
+        if d is None
+        else {
+            "seq": d.seq,
+            "note": d.note,
+            "recorded": None if d.recorded is None else to_builtins(d.recorded),
+            "rerun": None if d.rerun is None else to_builtins(d.rerun),
+        },
+    }
+
+
 @click.command("reproduce")
 @click.argument("log", type=click.Path(dir_okay=False))
-def reproduce_cmd(log: str) -> None:
+@json_option
+@quiet_option
+def reproduce_cmd(log: str, as_json: bool, quiet: bool) -> None:
     """Re-run LOG's scenario and seed and compare the events one by one.
 
     \b
@@ -52,19 +79,23 @@ def reproduce_cmd(log: str) -> None:
       yamabico reproduce logs/counterexample-1a2b3c4d5e6f.mcap
     """
     result = reproduce(log)
-    out = Console(soft_wrap=True)
-    head = f"{result.path}: scenario {result.scenario}, seed {result.seed}"
     d = result.divergence
+    code = EXIT_OK if d is None else EXIT_DIVERGED
+    if as_json:
+        echo_json(result_obj(result))
+        raise click.exceptions.Exit(code)
+    if quiet:
+        raise click.exceptions.Exit(code)
+    head = escape(f"{result.path}: scenario {result.scenario}, seed {result.seed}")
     if d is None:
         tail = " (up to its interruption)" if result.interrupted else ""
         if result.crash is not None:
-            tail = f"; the kernel raised again where the log ends: {result.crash}"
-        out.print(f"{head}: identical, {result.compared} events{tail}", highlight=False)
-        raise click.exceptions.Exit(EXIT_OK)
-    out.print(
-        f"{head}: [red]diverged[/] at seq {d.seq} after {result.compared} identical events"
+            tail = f"; the kernel raised again where the log ends: {escape(result.crash)}"
+        show(f"{head}: identical, {count(result.compared)} events{tail}")
+        raise click.exceptions.Exit(code)
+    show(
+        f"{head}: [red]diverged[/] at seq {d.seq} after {count(result.compared)} identical events"
         + (f" ({escape(d.note)})" if d.note else ""),
-        highlight=False,
+        side_by_side(d),
     )
-    out.print(side_by_side(d))
-    raise click.exceptions.Exit(EXIT_DIVERGED)
+    raise click.exceptions.Exit(code)

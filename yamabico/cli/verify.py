@@ -1,16 +1,18 @@
 """``yamabico verify LOG...`` audits logs against the paper's rules; ``yamabico graph``
 writes a log's process/message graph.
 
-Exit codes: 0 every invariant holds, 1 some invariant failed (an incomplete log
-fails ``log-complete``), 2 a file that is not a readable yamabico log, an
-unknown invariant id or a bad output path.
+``verify`` audits every readable log of the batch; an unreadable one (not a
+yamabico log, missing) is an entry of its own, with its error, in the table, the
+JSON and the JUnit report. Exit codes: 2 when any log was unreadable (or an
+unknown invariant id, a bad output path), else 1 when some invariant failed (an
+incomplete log fails ``log-complete``), else 0.
 """
 
 from __future__ import annotations
 
-import json
-import sys
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import click
 from rich.console import Console
@@ -18,15 +20,44 @@ from rich.markup import escape
 from rich.progress import BarColumn, Progress, TaskID, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
+from yamabico.cli.options import force_option, json_option, quiet_option
+from yamabico.cli.textout import count, echo_json, percent, show
+from yamabico.errors import YamabicoError
+from yamabico.outputs import check_output, write_bytes
 from yamabico.trace.reader import open_log
-from yamabico.verify import Report, build_graph, to_json_obj, to_junit, verify_log, write_graph
-from yamabico.verify.graph import check_suffix
+from yamabico.verify import (
+    IDS,
+    Entry,
+    Report,
+    Unreadable,
+    build_graph,
+    to_json_obj,
+    to_junit,
+    verify_log,
+    write_graph,
+)
+from yamabico.verify.graph import SUFFIXES, check_suffix
 from yamabico.verify.invariants import parse_only
 
+EXIT_FAILED = 1
+EXIT_UNREADABLE = 2
 
-def _render(report: Report, console: Console) -> None:
+
+def verdict(report: Report) -> str:
+    """The last line of a log's audit (markup)."""
+    if not report.ok:
+        return f"[bold red]{len(report.failed)} invariant(s) failed:[/] {', '.join(report.failed)}"
+    if len(report.invariants) < len(IDS):
+        return (
+            f"[green]all selected invariants hold[/] "
+            f"({len(report.invariants)} of {len(IDS)} checked)"
+        )
+    return "[green]all invariants hold[/]"
+
+
+def _table(report: Report) -> list[Any]:
     table = Table(
-        title=f"{escape(report.path)}: {report.events:,} events"
+        title=f"{escape(report.path)}: {count(report.events)} events"
         + ("" if report.complete else f" (incomplete: {escape(report.problem or '?')})"),
         title_justify="left",
     )
@@ -39,38 +70,77 @@ def _render(report: Report, console: Console) -> None:
         example = ""
         if first is not None:
             who = first.pu if first.pid is None else f"{first.pu}/{first.pid}"
-            example = f"seq {first.seq}, t={first.t} us, {who}: {first.message}"
+            example = f"seq {first.seq}, t={count(first.t)} us, {who}: {first.message}"
         table.add_row(
             r.id,
             "[green]pass[/]" if r.ok else "[bold red]FAIL[/]",
-            str(r.count),
+            count(r.count),
             escape(example),
         )
-    console.print(table)
+    out: list[Any] = [table]
     occ = next((r for r in report.invariants if r.id == "occupancy-under-100"), None)
     if occ is not None:
         for pu in occ.details.get("pus", []):
             peak = pu["peak_window"]
-            shares = ", ".join(f"{p['name']} {100 * p['share']:.1f}%" for p in pu["processes"])
-            console.print(
-                f"  occupancy {escape(pu['pu'])}: {100 * pu['busy_fraction']:.2f}% of the run; "
-                f"peak {100 * peak['fraction']:.2f}% in "
-                f"[{peak['start_us']:,}, {peak['end_us']:,}) us; {escape(shares)}"
+            shares = ", ".join(f"{p['name']} {percent(p['share'])}" for p in pu["processes"])
+            out.append(
+                f"  occupancy {escape(pu['pu'])}: {percent(pu['busy_fraction'])} of the run; "
+                f"peak {percent(peak['fraction'])} in "
+                f"[{count(peak['start_us'])}, {count(peak['end_us'])}) us; {escape(shares)}"
             )
-    verdict = (
-        "[green]all invariants hold[/]"
-        if report.ok
-        else (f"[bold red]{len(report.failed)} invariant(s) failed:[/] {', '.join(report.failed)}")
-    )
-    console.print(verdict)
+    out.append(verdict(report))
+    return out
+
+
+def _audit_all(
+    logs: tuple[Path, ...],
+    audit: Callable[[Path, Callable[[int], None] | None], Report],
+    quiet: bool,
+) -> list[Entry]:
+    """Audit each log in turn; an unreadable one becomes an :class:`Unreadable` entry."""
+    entries: list[Entry] = []
+    err = Console(stderr=True)
+    bar = None
+    if not quiet and err.is_terminal:
+        bar = Progress(
+            TextColumn("{task.description}"),
+            BarColumn(),
+            TextColumn("{task.completed:,.0f} events"),
+            TimeElapsedColumn(),
+            console=err,
+            transient=True,
+        )
+        bar.start()
+    try:
+        for path in logs:
+            show_progress = None
+            if bar is not None:
+                task = bar.add_task(escape(str(path)), total=None)
+
+                def show_progress(n: int, task: TaskID = task) -> None:
+                    assert bar is not None
+                    bar.update(task, completed=n)
+
+            try:
+                entries.append(audit(path, show_progress))
+            except YamabicoError as exc:
+                click.echo(f"error: {exc}", err=True)
+                entries.append(Unreadable(str(path), str(exc)))
+    finally:
+        if bar is not None:
+            bar.stop()
+    return entries
 
 
 @click.command("verify")
 @click.argument("logs", nargs=-1, required=True, type=click.Path(path_type=Path))
-@click.option("--json", "as_json", is_flag=True, help="Print one JSON object, no table.")
+@json_option
 @click.option(
-    "--junit", type=click.Path(dir_okay=False, path_type=Path), help="Also write JUnit XML here."
+    "--junit",
+    type=click.Path(dir_okay=False, path_type=Path),
+    help="Also write a JUnit XML report here.",
 )
+@force_option
 @click.option(
     "--window-ms",
     type=click.IntRange(min=1),
@@ -79,13 +149,14 @@ def _render(report: Report, console: Console) -> None:
     help="Sliding window of occupancy-under-100 [ms].",
 )
 @click.option("--only", metavar="ID,...", help="Report only these invariant ids.")
-@click.option("--quiet", is_flag=True, help="No progress bar.")
+@quiet_option
 @click.pass_context
 def verify_cmd(
     ctx: click.Context,
     logs: tuple[Path, ...],
     as_json: bool,
     junit: Path | None,
+    force: bool,
     window_ms: int,
     only: str | None,
     quiet: bool,
@@ -99,42 +170,38 @@ def verify_cmd(
       yamabico verify run.mcap --only priority-dispatch,buffers-freed
     """
     selected = parse_only(only.split(",")) if only is not None else None
-    err = Console(stderr=True)
-    if quiet or not err.is_terminal:
-        reports = [verify_log(path, window_ms=window_ms, only=selected) for path in logs]
-    else:
-        reports = []
-        with Progress(
-            TextColumn("{task.description}"),
-            BarColumn(),
-            TextColumn("{task.completed:,.0f} events"),
-            TimeElapsedColumn(),
-            console=err,
-            transient=True,
-        ) as bar:
-            for path in logs:
-                task = bar.add_task(escape(str(path)), total=None)
-
-                def show(n: int, task: TaskID = task) -> None:
-                    bar.update(task, completed=n)
-
-                reports.append(
-                    verify_log(path, window_ms=window_ms, only=selected, on_progress=show)
-                )
     if junit is not None:
-        try:
-            junit.write_bytes(to_junit(reports))
-        except OSError as exc:
-            raise click.ClickException(f"cannot write {junit}: {exc.strerror}") from None
+        check_output(junit, inputs=logs, suffixes=(".xml",), force=force, what="--junit")
+
+    def audit(path: Path, on_progress: Callable[[int], None] | None) -> Report:
+        return verify_log(path, window_ms=window_ms, only=selected, on_progress=on_progress)
+
+    entries = _audit_all(logs, audit, quiet)
+    if junit is not None:
+        write_bytes(junit, to_junit(entries))
     if as_json:
-        click.echo(json.dumps(to_json_obj(reports)))
-    else:
-        console = Console(highlight=False)
-        for report in reports:
-            _render(report, console)
-    sys.stdout.flush()
-    if not all(r.ok for r in reports):
-        ctx.exit(1)
+        echo_json(to_json_obj(entries))
+    elif not quiet:
+        for entry in entries:
+            if isinstance(entry, Unreadable):
+                show(f"[bold red]unreadable:[/] {escape(entry.error)}")
+            else:
+                show(*_table(entry))
+    if any(isinstance(e, Unreadable) for e in entries):
+        ctx.exit(EXIT_UNREADABLE)
+    if not all(e.ok for e in entries):
+        ctx.exit(EXIT_FAILED)
+
+
+def graph_obj(output: Path, nodes: int, edges: int, problem: str | None) -> dict[str, Any]:
+    """``graph --json``: what was written (shape in the README)."""
+    return {
+        "output": str(output),
+        "nodes": nodes,
+        "edges": edges,
+        "complete": problem is None,
+        "problem": problem,
+    }
 
 
 @click.command("graph")
@@ -146,24 +213,29 @@ def verify_cmd(
     type=click.Path(dir_okay=False, path_type=Path),
     help="Where to write the graph: .graphml, .dot or .json (node-link).",
 )
-def graph_cmd(log: Path, output: Path) -> None:
+@force_option
+@json_option
+@quiet_option
+def graph_cmd(log: Path, output: Path, force: bool, as_json: bool, quiet: bool) -> None:
     """Write LOG's process/message graph: processes, message flows, parent -> child.
 
     \b
     Example:
       yamabico graph logs/corridor-s0.mcap -o corridor.graphml
     """
-    check_suffix(output)
+    check_output(output, inputs=[log], suffixes=SUFFIXES, force=force, what="-o")
+    check_suffix(output)  # a suffix no format uses (``-o graph``) is refused too
     with open_log(log) as reader:
         g = build_graph(reader.events())
         problem = None if reader.complete else reader.problem
-    try:
-        write_graph(g, output)
-    except OSError as exc:
-        raise click.ClickException(f"cannot write {output}: {exc.strerror}") from None
+    write_graph(g, output)
     if problem is not None:
         click.echo(f"warning: {log} is incomplete ({problem}); graph of what was read", err=True)
-    click.echo(f"{output}: {g.number_of_nodes()} nodes, {g.number_of_edges()} edges")
+    nodes, edges = g.number_of_nodes(), g.number_of_edges()
+    if as_json:
+        echo_json(graph_obj(output, nodes, edges, problem))
+    elif not quiet:
+        show(f"{output}: {count(nodes)} nodes, {count(edges)} edges", markup=False)
 
 
 __all__ = ["graph_cmd", "verify_cmd"]

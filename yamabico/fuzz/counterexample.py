@@ -20,6 +20,7 @@ from typing import Final
 
 from yamabico.errors import YamabicoError
 from yamabico.fuzz.scenario import FuzzScenario, build_machine, to_toml
+from yamabico.outputs import write_bytes
 from yamabico.trace.writer import McapWriter
 from yamabico.verify import IDS
 
@@ -71,10 +72,10 @@ def write_counterexample(
         raise YamabicoError(f"cannot create {out}: {exc.strerror}; pass --out DIR") from None
     toml_path = out / f"{name}.toml"
     log_path = out / f"{name}.mcap"
-    try:
-        toml_path.write_text(text, encoding="utf-8")
-    except OSError as exc:
-        raise YamabicoError(f"cannot write {toml_path}: {exc.strerror}") from None
+    # Through a temporary file and a rename (the log too, by the writer): a crash
+    # leaves no half file. The same machine gets the same name and the same
+    # bytes, so an existing counterexample of that name is replaced by itself.
+    write_bytes(toml_path, text.encode("utf-8"))
     extra = {"source": SOURCE, "failed": ",".join(failed)}
     if campaign_seed is not None:
         extra["fuzz_seed"] = str(campaign_seed)

@@ -21,7 +21,7 @@ from __future__ import annotations
 import functools
 import os
 import uuid
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
 from itertools import chain
 from typing import TYPE_CHECKING, Final
@@ -142,9 +142,14 @@ def replay_events(
             found = violations.log_violations(recorder, report, timeline.world.position_at)
         nodes, edges = graph.log_graph(recorder, g, timeline.procs.pus)
         recorder.ensure_attached()
-    finally:
+    except BaseException:
+        # No half recording under the user's name: a target that writes a file
+        # removes it (``abort``); the others are just released.
         if recorder.attached:
-            target.finish(rec)
+            getattr(target, "abort", target.finish)(rec)
+        raise
+    if recorder.attached:
+        target.finish(rec)
     last = timeline.last
     t_end = last.t if last is not None else 0
     if timeline.end is not None:
@@ -162,6 +167,20 @@ def replay_events(
     )
 
 
+#: Records between two progress reports.
+PROGRESS_EVERY: Final = 50_000
+
+
+def _reporting(records: Iterable[Record], on_progress: Callable[[int], None]) -> Iterator[Record]:
+    """Pass ``records`` through, telling ``on_progress`` how many went by now and then."""
+    n = 0
+    for n, record in enumerate(records, 1):
+        yield record
+        if not n % PROGRESS_EVERY:
+            on_progress(n)
+    on_progress(n)
+
+
 def replay_log(
     path: str | os.PathLike[str],
     target: Target,
@@ -169,12 +188,14 @@ def replay_log(
     check: bool = True,
     window_ms: int = 1000,
     parallel: bool = True,
+    on_progress: Callable[[int], None] | None = None,
 ) -> ReplayResult:
     """Replay a recorded log; raises ``NotALogError`` when it cannot be read as one.
 
     With ``parallel`` a second process reads the log meanwhile, for the verifier's
     report (or, with ``check=False``, its graph); it is started before anything
-    heavy is imported here.
+    heavy is imported here. ``on_progress(records_read)`` is called every
+    ``PROGRESS_EVERY`` records (events and ``/sim/*`` messages) and at the end.
     """
     log = open_log(path)
     background = None
@@ -195,6 +216,7 @@ def replay_log(
             else:
                 graph_from = got
         meta = log.metadata
+        records = log.records(world.TOPICS)
         return replay_events(
             log.events,
             (),
@@ -206,7 +228,7 @@ def replay_log(
             problem=lambda: None if log.complete else log.problem,
             report_from=report_from,
             graph_from=graph_from,
-            records=log.records(world.TOPICS),
+            records=records if on_progress is None else _reporting(records, on_progress),
         )
     finally:
         if background is not None:

@@ -31,6 +31,7 @@ from typing import IO, TYPE_CHECKING, Final, Protocol
 from urllib.parse import quote, urlsplit
 
 from yamabico.errors import YamabicoError
+from yamabico.outputs import check_output, part_path
 
 if TYPE_CHECKING:  # imported by the replay itself (yamabico.replay.core): not needed to plan
     import rerun as rr
@@ -66,19 +67,28 @@ class Target(Protocol):
 
 @dataclass
 class SaveTarget:
-    """Write an ``.rrd`` file."""
+    """Write an ``.rrd`` file (beside it first, renamed into place when complete)."""
 
     path: Path
+    _part: Path | None = field(default=None, repr=False)
 
     def attach(self, rec: rr.RecordingStream, blueprint: rrb.Blueprint) -> None:
-        """Stream the recording into the file."""
+        """Stream the recording into a temporary file beside ``path``."""
         _check_writable(self.path)
-        rec.save(self.path, default_blueprint=blueprint)
+        self._part = _part_for(self.path)
+        rec.save(self._part, default_blueprint=blueprint)
 
     def finish(self, rec: rr.RecordingStream) -> None:
-        """Flush and close the file (writes its footer)."""
+        """Flush and close the file (writes its footer), then rename it onto ``path``."""
         rec.flush()
         rec.disconnect()
+        _commit_part(self._part, self.path)
+
+    def abort(self, rec: rr.RecordingStream) -> None:
+        """Close and remove the unfinished file: no half recording under ``path``."""
+        rec.disconnect()
+        if self._part is not None:
+            self._part.unlink(missing_ok=True)
 
     def describe(self) -> str:
         """Where the file is."""
@@ -93,6 +103,7 @@ class StreamTarget:
     spawn: bool = False
     save: Path | None = None
     executable: str | None = field(default=None, repr=False)
+    _part: Path | None = field(default=None, repr=False)
 
     def attach(self, rec: rr.RecordingStream, blueprint: rrb.Blueprint) -> None:
         """Start the viewer if asked, then connect."""
@@ -105,14 +116,15 @@ class StreamTarget:
         sinks: list[rr.GrpcSink | rr.FileSink] = [rr.GrpcSink(self.url)]
         if self.save is not None:
             _check_writable(self.save)
-            sinks.append(rr.FileSink(self.save))
+            self._part = _part_for(self.save)
+            sinks.append(rr.FileSink(self._part))
         try:
             rec.set_sinks(*sinks, default_blueprint=blueprint)
         except ValueError as exc:
             raise ReplayTargetError(f"cannot stream to {self.url}: {exc}") from None
 
     def finish(self, rec: rr.RecordingStream) -> None:
-        """Wait until the viewer has everything."""
+        """Wait until the viewer has everything; rename the file into place, if any."""
         try:
             rec.flush(timeout_sec=FLUSH_TIMEOUT_S)
         except RuntimeError as exc:
@@ -121,6 +133,14 @@ class StreamTarget:
             ) from None
         finally:
             rec.disconnect()
+        if self.save is not None:
+            _commit_part(self._part, self.save)
+
+    def abort(self, rec: rr.RecordingStream) -> None:
+        """Disconnect; remove the unfinished file, if any."""
+        rec.disconnect()
+        if self._part is not None:
+            self._part.unlink(missing_ok=True)
 
     def describe(self) -> str:
         """Where the recording was streamed."""
@@ -250,9 +270,18 @@ class WebViewer:
                 self.process.wait()
 
 
-def serve_web(rrd: Path, *, executable: str | None = None) -> WebViewer:
-    """Host ``rrd`` in the web viewer, listening on 127.0.0.1 only; return once it answers."""
-    web_port, grpc_port = free_port(), free_port()
+def serve_web(
+    rrd: Path, *, executable: str | None = None, web_port: int | None = None
+) -> WebViewer:
+    """Host ``rrd`` in the web viewer, listening on 127.0.0.1 only; return once it answers.
+
+    ``web_port`` is the web viewer's port (default: a free one); it must be free.
+    """
+    if web_port is None:
+        web_port = free_port()
+    elif _accepts(web_port):
+        raise ReplayTargetError(f"--port {web_port}: something listens there already")
+    grpc_port = free_port()
     while grpc_port == web_port:
         grpc_port = free_port()
     argv = [
@@ -313,6 +342,26 @@ def _check_reachable(url: str) -> None:
         ) from None
 
 
+def _part_for(path: Path) -> Path:
+    """The temporary file an ``.rrd`` is written to (``NAME.<random>.part``)."""
+    try:
+        return part_path(path)
+    except OSError as exc:
+        raise ReplayTargetError(f"cannot write {path}: {exc.strerror}") from None
+
+
+def _commit_part(part: Path | None, path: Path) -> None:
+    """Rename the finished recording onto ``path``."""
+    if part is None:
+        return
+    try:
+        os.replace(part, path)
+    except OSError as exc:
+        raise ReplayTargetError(
+            f"cannot write {path}: {exc.strerror}; the recording is in {part}"
+        ) from None
+
+
 def _check_writable(path: Path) -> None:
     parent = path.parent if str(path.parent) else Path(".")
     if not parent.is_dir():
@@ -337,12 +386,17 @@ def plan(
     save: Path | None = None,
     serve: bool = False,
     connect: str | None = None,
+    force: bool = False,
 ) -> Plan:
-    """Choose the output from the command's flags (see the module's table)."""
+    """Choose the output from the command's flags (see the module's table).
+
+    An ``.rrd`` the replay writes is never the log itself, and replaces an
+    existing file only with ``force`` (:func:`yamabico.outputs.check_output`).
+    """
     if serve and connect is not None:
         raise ReplayTargetError("use either --serve or --connect, not both")
     if save is not None:
-        _check_writable(save)
+        check_output(save, inputs=[log_path], suffixes=(".rrd",), force=force, what="--save")
     if serve:
         if save is not None:
             return Plan(SaveTarget(save), serve=save)
@@ -356,6 +410,7 @@ def plan(
     if display_available():
         return Plan(StreamTarget(spawn_url(), spawn=True))
     rrd = rrd_path_for(log_path)
+    check_output(rrd, inputs=[log_path], suffixes=(".rrd",), force=force, what="the recording")
     notice = (
         "no display available (DISPLAY and WAYLAND_DISPLAY are unset): "
         f"writing {rrd} instead; open it with: rerun {rrd}"

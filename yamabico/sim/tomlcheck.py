@@ -136,12 +136,10 @@ class Checker:
     def number(
         self, value: Any, key: Key, *, positive: bool = False, nonneg: bool = False
     ) -> float:
-        if (
-            isinstance(value, bool)
-            or not isinstance(value, int | float)
-            or not math.isfinite(value)
-        ):
+        if isinstance(value, bool) or not isinstance(value, int | float):
             raise self.fail(key, f"must be a number, not {kind(value)}")
+        if not math.isfinite(value):
+            raise self.fail(key, f"must be a finite number, not {value}")
         if positive and value <= 0:
             raise self.fail(key, f"must be > 0, not {value}")
         if nonneg and value < 0:

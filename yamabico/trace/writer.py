@@ -18,9 +18,15 @@ so the same run gives the same file.
 
 Crash safety, for the recorder (``yamabico record``):
 
+* The file is written beside its name (``PATH.<random>.part``, see
+  :mod:`yamabico.outputs`) and renamed onto ``PATH`` when it is finished, so no
+  crash leaves half a log under the user's name or replaces their previous one.
 * Hard kill (SIGKILL, the process killed by the OS): every chunk is handed to
   the operating system as soon as it is complete, so the reader gets every event
-  up to the last complete chunk and reports the log incomplete.
+  up to the last complete chunk of the ``.part`` file and reports it incomplete.
+* A writer that is garbage-collected, or still open when the interpreter exits
+  (a script that forgot ``with`` or ``close()``), is finished then, as by
+  :meth:`McapWriter.finish_interrupted`, with a ``RuntimeWarning``.
 * Ctrl-C / SIGTERM: run the machine inside :func:`interrupt_guard` with a
   callback that only *asks* the machine to stop. ``Machine.stop`` sets a flag;
   the kernel stops at an event boundary and emits ``run_end`` with reason
@@ -36,15 +42,19 @@ Crash safety, for the recorder (``yamabico record``):
   which appends ``run_end`` reason ``"interrupted"`` unless one was already
   emitted. A ``KeyboardInterrupt`` raised *inside* :meth:`McapWriter.emit` may
   leave the chunk in progress half-written; then that chunk is dropped and the
-  file ends as after a hard kill (readable, incomplete). :func:`interrupt_guard`
+  ``.part`` file ends as after a hard kill (readable, incomplete). :func:`interrupt_guard`
   exists so that this does not happen. Any other exception (a kernel bug)
   finishes the file without ``run_end``: readable, reported incomplete.
 """
 
 from __future__ import annotations
 
+import atexit
+import contextlib
 import os
 import signal
+import warnings
+import weakref
 from collections.abc import Callable, Iterator, Mapping
 from contextlib import contextmanager
 from types import FrameType, TracebackType
@@ -54,7 +64,7 @@ import msgspec
 from mcap.writer import LIBRARY_IDENTIFIER, CompressionType, Writer
 
 from yamabico import __version__
-from yamabico.errors import YamabicoError
+from yamabico.outputs import AtomicFile
 from yamabico.trace import events
 from yamabico.trace.events import Event, RunEnd
 
@@ -100,10 +110,10 @@ class McapWriter:
         if clash:
             raise ValueError(f"extra_metadata may not set {', '.join(clash)}")
         self.path = os.fspath(path)
-        try:
-            self._file: BinaryIO = open(self.path, "wb")  # noqa: SIM115 (closed by close())
-        except OSError as exc:
-            raise YamabicoError(f"cannot write {self.path}: {exc.strerror}") from exc
+        # Written beside ``path`` and renamed onto it when finished: a crash never
+        # leaves half a log under the user's name (nor replaces their old one).
+        self._out = AtomicFile(self.path)
+        self._file: BinaryIO = self._out.file
         self._chunk_size = chunk_size
         # The writer's own chunking is disabled (huge chunk_size): this class cuts
         # chunks itself so that it can flush each one to the OS at once.
@@ -136,6 +146,7 @@ class McapWriter:
         self.events_written = 0
         #: The last event emitted, or None.
         self.last_event: Event | None = None
+        _UNFINISHED.add(self)
 
     # -- the kernel's sink ------------------------------------------------
 
@@ -208,10 +219,24 @@ class McapWriter:
         if run_end is not None:
             self.emit(run_end)
         self._closed = True
+        _UNFINISHED.discard(self)
         try:
             self._writer.finish()  # type: ignore[no-untyped-call]
-        finally:
-            self._file.close()
+        except BaseException:
+            self._out.abandon()
+            raise
+        self._out.commit()
+
+    def _abandon(self) -> None:
+        """Close the file without its summary, under its temporary name (see the module)."""
+        self._closed = True
+        _UNFINISHED.discard(self)
+        self._out.abandon()
+
+    @property
+    def part_path(self) -> str:
+        """Where the file is written until it is finished (``PATH.<random>.part``)."""
+        return os.fspath(self._out.part)
 
     def finish_interrupted(self, t_us: int | None = None, *, pu: str | None = None) -> None:
         """End the log with ``run_end`` reason ``"interrupted"`` at ``t_us`` and finish it.
@@ -224,8 +249,7 @@ class McapWriter:
         if self._closed:
             return
         if self._emitting:
-            self._closed = True
-            self._file.close()
+            self._abandon()
             return
         last = self.last_event
         if isinstance(last, RunEnd):
@@ -261,11 +285,39 @@ class McapWriter:
             self.finish_interrupted()
         elif exc_type is not None and self._emitting:
             # An error inside emit: the chunk in progress may be half-written.
-            self._closed = True
-            self._file.close()
+            self._abandon()
         else:
             # A kernel bug or a normal end: finish what was recorded.
             self.close()
+
+    def __del__(self) -> None:
+        # A writer dropped without close() (a script that forgot ``with``): finish
+        # the file rather than lose every event, and say so.
+        if not getattr(self, "_closed", True):
+            _finish_forgotten(self)
+
+
+#: Writers not yet finished; at interpreter exit each is finished (see __del__).
+_UNFINISHED: weakref.WeakSet[McapWriter] = weakref.WeakSet()
+
+
+def _finish_forgotten(writer: McapWriter) -> None:
+    """Finish a writer nobody closed, with a warning that says how to avoid it."""
+    warnings.warn(
+        f"McapWriter({writer.path!r}) was never closed; finished it now. "
+        "Use 'with McapWriter(...) as writer:' or call writer.close()",
+        RuntimeWarning,
+        stacklevel=2,
+    )
+    with contextlib.suppress(Exception):
+        writer.finish_interrupted()
+
+
+@atexit.register
+def _finish_all() -> None:
+    for writer in list(_UNFINISHED):
+        if not writer.closed:
+            _finish_forgotten(writer)
 
 
 @contextmanager

@@ -14,14 +14,24 @@ from yamabico.verify.api import verify, verify_log
 from yamabico.verify.checker import Checker
 from yamabico.verify.graph import build_graph, write_graph
 from yamabico.verify.invariants import IDS, UnknownInvariantError
-from yamabico.verify.report import InvariantResult, Report, Violation, to_json_obj, to_junit
+from yamabico.verify.report import (
+    Entry,
+    InvariantResult,
+    Report,
+    Unreadable,
+    Violation,
+    to_json_obj,
+    to_junit,
+)
 
 __all__ = [
     "IDS",
     "Checker",
+    "Entry",
     "InvariantResult",
     "Report",
     "UnknownInvariantError",
+    "Unreadable",
     "Violation",
     "build_graph",
     "to_json_obj",

@@ -23,6 +23,7 @@ from typing import Any, Final
 import networkx as nx
 
 from yamabico.errors import YamabicoError
+from yamabico.outputs import atomic_path
 from yamabico.trace.events import RUNNING, Event, Fault, MsgReceive, MsgSend, Proc, RunEnd, State
 
 RESERVOIR: Final = 10_000  # latencies kept per edge for the median
@@ -176,13 +177,15 @@ def check_suffix(path: str | os.PathLike[str]) -> str:
 def write_graph(g: nx.MultiDiGraph, path: str | os.PathLike[str]) -> None:
     """Write ``g`` as GraphML, DOT or node-link JSON, by the suffix of ``path``."""
     suffix = check_suffix(path)
-    if suffix == ".graphml":
-        nx.write_graphml(g, os.fspath(path))
-    elif suffix == ".dot":
-        Path(path).write_text(to_dot(g), encoding="utf-8")
-    else:
-        data = nx.node_link_data(g, edges="edges")
-        Path(path).write_text(json.dumps(data, indent=2) + "\n", encoding="utf-8")
+    # Through a temporary file beside ``path``: a failure leaves no half graph.
+    with atomic_path(path) as tmp:
+        if suffix == ".graphml":
+            nx.write_graphml(g, os.fspath(tmp))
+        elif suffix == ".dot":
+            tmp.write_text(to_dot(g), encoding="utf-8")
+        else:
+            data = nx.node_link_data(g, edges="edges")
+            tmp.write_text(json.dumps(data, indent=2) + "\n", encoding="utf-8")
 
 
 def _quote(value: object) -> str:

@@ -107,16 +107,52 @@ class Report:
         }
 
 
-def to_json_obj(reports: Sequence[Report]) -> dict[str, Any]:
+@dataclass(frozen=True, slots=True)
+class Unreadable:
+    """A log that could not be audited at all (not a yamabico log, missing, ...)."""
+
+    path: str
+    error: str  # the one-line reason, as ``error: ...`` says it
+    ok: bool = False
+
+    def to_dict(self) -> dict[str, Any]:
+        """The entry of the JSON output's ``logs`` list: path, ``ok: false``, error."""
+        return {"path": self.path, "ok": False, "error": self.error}
+
+
+#: One entry of a many-log audit: a report, or why there is none.
+Entry = Report | Unreadable
+
+
+def to_json_obj(reports: Sequence[Entry]) -> dict[str, Any]:
     """The one JSON object ``yamabico verify --json`` prints."""
     return {"ok": all(r.ok for r in reports), "logs": [r.to_dict() for r in reports]}
 
 
-def to_junit(reports: Sequence[Report]) -> bytes:
-    """A JUnit XML document: one test suite per log, one test case per invariant."""
+def to_junit(reports: Sequence[Entry]) -> bytes:
+    """A JUnit XML document: one test suite per log, one test case per invariant.
+
+    An unreadable log is a suite with one errored test case, ``readable``.
+    """
     suites = ET.Element("testsuites", name="yamabico verify")
-    total = failures = 0
+    total = failures = errors = 0
     for report in reports:
+        if isinstance(report, Unreadable):
+            suite = ET.SubElement(
+                suites,
+                "testsuite",
+                name=report.path,
+                tests="1",
+                failures="0",
+                errors="1",
+                skipped="0",
+            )
+            case = ET.SubElement(suite, "testcase", classname=report.path, name="readable")
+            error = ET.SubElement(case, "error", message=report.error, type="unreadable")
+            error.text = report.error
+            total += 1
+            errors += 1
+            continue
         failed = len(report.failed)
         suite = ET.SubElement(
             suites,
@@ -145,6 +181,7 @@ def to_junit(reports: Sequence[Report]) -> bytes:
         failures += failed
     suites.set("tests", str(total))
     suites.set("failures", str(failures))
+    suites.set("errors", str(errors))
     ET.indent(suites)
     xml: bytes = ET.tostring(suites, encoding="utf-8", xml_declaration=True)
     return xml + b"\n"

@@ -1,0 +1,32 @@
+"""The options every command spells and means the same way: ``-q/--quiet``, ``--json``,
+``--force``."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any, TypeVar
+
+import click
+
+F = TypeVar("F", bound=Callable[..., Any])
+
+QUIET_HELP = "Print nothing but errors and warnings (stderr); the exit code is the result."
+
+
+def quiet_option(f: F) -> F:
+    """``-q/--quiet``: no progress bar and no report; errors and warnings still show."""
+    return click.option("-q", "--quiet", is_flag=True, help=QUIET_HELP)(f)
+
+
+def json_option(f: F) -> F:
+    """``--json``: one JSON object on stdout instead of the report (shape in the README)."""
+    return click.option(
+        "--json", "as_json", is_flag=True, help="Print one JSON object instead of the report."
+    )(f)
+
+
+def force_option(f: F) -> F:
+    """``--force``: replace an existing output file (never one of the command's inputs)."""
+    return click.option(
+        "--force", is_flag=True, help="Replace an existing output file (never an input)."
+    )(f)
