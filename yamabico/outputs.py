@@ -168,7 +168,8 @@ def atomic_path(path: PathLike, *, keep_on_error: bool = False) -> Iterator[Path
     """Yield a temporary path beside ``path``; rename it onto ``path`` if the block succeeds.
 
     For writers that want a file name (Rerun's ``save``, networkx's writers). On
-    an exception the temporary file is removed, unless ``keep_on_error``.
+    an exception the temporary file is removed, unless ``keep_on_error``; an
+    ``OSError`` becomes an :class:`OutputError` naming ``path``.
     """
     out = Path(path)
     try:
@@ -177,9 +178,11 @@ def atomic_path(path: PathLike, *, keep_on_error: bool = False) -> Iterator[Path
         raise OutputError(f"cannot write {out}: {exc.strerror}") from None
     try:
         yield tmp
-    except BaseException:
+    except BaseException as exc:
         if not keep_on_error:
             tmp.unlink(missing_ok=True)
+        if isinstance(exc, OSError):  # a full disk, a lost mount: the user's to fix
+            raise OutputError(f"cannot write {out}: {exc.strerror or exc}") from None
         raise
     try:
         _commit(tmp, out)
@@ -191,10 +194,7 @@ def atomic_path(path: PathLike, *, keep_on_error: bool = False) -> Iterator[Path
 def write_bytes(path: PathLike, data: bytes) -> None:
     """Write ``data`` to ``path`` through a temporary file and a rename."""
     with atomic_path(path) as tmp:
-        try:
-            tmp.write_bytes(data)
-        except OSError as exc:
-            raise OutputError(f"cannot write {path}: {exc.strerror}") from None
+        tmp.write_bytes(data)
 
 
 class AtomicFile:

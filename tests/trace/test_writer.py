@@ -255,14 +255,18 @@ def test_keyboard_interrupt_in_the_with_block_finishes_the_log(tmp_path: Path) -
     assert isinstance(read[-1], ev.RunEnd) and read[-1].reason == "interrupted"
 
 
-def test_an_error_in_the_with_block_leaves_a_readable_incomplete_log(tmp_path: Path) -> None:
+def test_an_error_in_the_with_block_leaves_a_readable_incomplete_log_aside(
+    tmp_path: Path,
+) -> None:
     run = ping_pong(1, run_end=False)
     path = tmp_path / "run.mcap"
+    path.write_bytes(b"the user's previous log")
     with pytest.raises(RuntimeError), McapWriter(path, scenario_name="s", seed=0) as w:
         for event in run:
             w.emit(event)
         raise RuntimeError("kernel bug")
-    with open_log(path) as log:
+    assert path.read_bytes() == b"the user's previous log"  # not replaced by half a run
+    with open_log(w.part_path) as log:
         assert list(log.events()) == run
         assert not log.complete and "not run_end" in (log.problem or "")
 

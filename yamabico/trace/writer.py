@@ -44,7 +44,8 @@ Crash safety, for the recorder (``yamabico record``):
   leave the chunk in progress half-written; then that chunk is dropped and the
   ``.part`` file ends as after a hard kill (readable, incomplete). :func:`interrupt_guard`
   exists so that this does not happen. Any other exception (a kernel bug)
-  finishes the file without ``run_end``: readable, reported incomplete.
+  finishes the file without ``run_end`` and leaves it under its ``.part`` name:
+  readable, reported incomplete, and not mistaken for the run that was asked for.
 """
 
 from __future__ import annotations
@@ -286,9 +287,23 @@ class McapWriter:
         elif exc_type is not None and self._emitting:
             # An error inside emit: the chunk in progress may be half-written.
             self._abandon()
+        elif exc_type is not None:
+            # A kernel bug: finish what was recorded, but beside the user's name
+            # (``part_path``), for it is not the run they asked for.
+            self._finish_aside()
         else:
-            # A kernel bug or a normal end: finish what was recorded.
             self.close()
+
+    def _finish_aside(self) -> None:
+        """Write the summary and footer, and leave the file under its temporary name."""
+        if self._closed:
+            return
+        self._closed = True
+        _UNFINISHED.discard(self)
+        try:
+            self._writer.finish()  # type: ignore[no-untyped-call]
+        finally:
+            self._out.abandon()
 
     def __del__(self) -> None:
         # A writer dropped without close() (a script that forgot ``with``): finish
