@@ -318,3 +318,49 @@ def test_a_hard_kill_leaves_every_complete_chunk_readable(tmp_path: Path) -> Non
         assert "cut short" in (log.problem or "")
     assert len(read) > 4000
     assert read == ping_pong(3000, run_end=False)[: len(read)]
+
+
+def test_a_writer_dropped_without_close_still_finishes_its_file(tmp_path: Path) -> None:
+    import gc
+
+    run = ping_pong(50)
+    path = tmp_path / "forgot.mcap"
+    writer = McapWriter(path, scenario_name="pingpong", seed=0)
+    for event in run:
+        writer.emit(event)
+    with pytest.warns(RuntimeWarning, match="never closed"):
+        del writer
+        gc.collect()
+    with open_log(path) as log:
+        assert list(log.events()) == run
+        assert log.complete
+
+
+_FORGETFUL = """
+import sys
+from tests.trace.strategies import ping_pong
+from yamabico.trace.writer import McapWriter
+writer = McapWriter(sys.argv[1], scenario_name="pingpong", seed=0)
+for event in ping_pong(200, run_end=False):
+    writer.emit(event)
+if sys.argv[2] == "interrupt":
+    raise KeyboardInterrupt
+"""
+
+
+@pytest.mark.parametrize("how", ["exit", "interrupt"])
+def test_a_script_that_forgets_close_leaves_a_finished_log(tmp_path: Path, how: str) -> None:
+    path = tmp_path / "script.mcap"
+    root = Path(__file__).resolve().parents[2]
+    done = subprocess.run(
+        [sys.executable, "-c", _FORGETFUL, str(path), how],
+        cwd=root,
+        capture_output=True,
+        text=True,
+    )
+    assert "never closed" in done.stderr  # loudly
+    with open_log(path) as log:
+        read = list(log.events())
+        assert log.complete  # summary and footer written
+    assert read[:-1] == ping_pong(200, run_end=False)
+    assert isinstance(read[-1], ev.RunEnd) and read[-1].reason == "interrupted"
