@@ -32,8 +32,8 @@ def seconds(t_us: int | float) -> str:
 
 
 def percent(fraction: float) -> str:
-    """A share, as every command prints one: ``0.8%``."""
-    return f"{100 * fraction:.1f}%"
+    """A share, as every command prints one: ``0.77%``."""
+    return f"{100 * fraction:.2f}%"
 
 
 def stdout_is_terminal() -> bool:
