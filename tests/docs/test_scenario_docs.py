@@ -14,6 +14,7 @@ import dataclasses
 import inspect
 import io
 import math
+import os
 import re
 from collections.abc import Iterable, Mapping
 from pathlib import Path
@@ -468,12 +469,27 @@ def first_events(first_log: Path) -> list[Event]:
         return list(log.events())
 
 
+def paper_candidates() -> list[Path]:
+    """Where the paper's OCR text may be: $YAMABICO_PAPER, or a ``shared/paper`` folder
+    beside the repository or beside any folder above it (a worktree's)."""
+    named = os.environ.get("YAMABICO_PAPER")
+    if named:
+        return [Path(named)]
+    here = Path(__file__).resolve()
+    found: list[Path] = []
+    for folder in here.parents[2:]:
+        found += sorted((folder / "shared" / "paper").glob("yamabico9-*.txt"))
+    return found
+
+
 @pytest.fixture(scope="module")
 def paper_text() -> str:
-    path = Path(__file__).resolve().parents[3] / "shared" / "paper"
-    found = sorted(path.glob("yamabico9-*.txt")) if path.is_dir() else []
+    found = [p for p in paper_candidates() if p.is_file()]
     if not found:
-        pytest.skip("the paper's OCR text is not beside the repository")
+        pytest.skip(
+            "the paper's quotes are not checked: set YAMABICO_PAPER to the path of its OCR "
+            "text (yamabico9-rcs-concurrent-processes.txt) to check them"
+        )
     return found[0].read_text(encoding="utf-8")
 
 

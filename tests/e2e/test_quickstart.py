@@ -99,3 +99,33 @@ def test_reproduce_re_runs_the_log_identically(recorded: tuple[Path, Path]) -> N
     cwd, log = recorded
     out = yamabico("reproduce", str(log), cwd=cwd)
     assert "identical" in out.stdout.lower()
+
+
+def readme_sample(command: str) -> list[str]:
+    """The output lines the README shows for ``$ command`` (its console block)."""
+    text = README.read_text(encoding="utf-8")
+    block = text.split(f"$ {command}\n", 1)[1].split("```", 1)[0]
+    return block.splitlines()
+
+
+def in_order(sample: list[str], real: list[str]) -> bool:
+    """Every line of ``sample`` but ``...`` is a line of ``real``, in the same order."""
+    it = iter(real)
+    return all(any(line == r for r in it) for line in sample if line != "...")
+
+
+def test_the_readme_record_and_info_samples_are_the_real_output(
+    recorded: tuple[Path, Path],
+) -> None:
+    cwd, log = recorded
+    record = readme_sample("yamabico record")
+    rerun = yamabico("record", cwd=cwd)  # the same run: replaces its own default log
+    assert record == rerun.stdout.splitlines()
+    info = yamabico("info", str(log.relative_to(cwd)), cwd=cwd).stdout.splitlines()
+    sample = readme_sample("yamabico info logs/maze-s0.mcap")
+    assert in_order(sample, info)
+    facts = info[: info.index("events by kind")]
+    assert sample[: len(facts)] == facts  # no row of the real output is left out
+    column = facts[0].index("logs/")  # every value starts in the same column
+    assert all(line[column - 1] == " " and line[column] != " " for line in facts), facts
+    assert not in_order(["complete   yes (run_end: exit)"], info)  # the old misaligned row
