@@ -219,3 +219,40 @@ def test_a_crashing_graph_writer_leaves_no_half_graph(
     code, _, err = run(["graph", str(files["log"]), "-o", str(folder / "g.graphml")], capsys)
     assert code == 2 and "No space left on device" in err
     assert not (folder / "g.graphml").exists() and not list(folder.glob("*.part"))
+
+
+def test_replay_without_a_display_keeps_an_existing_rrd_unless_force(
+    files: dict[str, Path], capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import sys
+
+    monkeypatch.setattr(sys, "platform", "linux")
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    rrd = files["log"].with_suffix(".rrd")
+    rrd.write_bytes(b"an annotated recording")
+    code, _, err = run(["replay", str(files["log"])], capsys)
+    assert code == 2 and "exists; pass --force" in err and err.count("\n") == 1
+    assert rrd.read_bytes() == b"an annotated recording"
+    code, _, err = run(["replay", str(files["log"]), "--force"], capsys)
+    assert code == 0 and rrd.read_bytes() != b"an annotated recording"
+
+
+def test_recording_a_counterexample_never_writes_over_its_toml(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from yamabico.fuzz.ops import OpSend
+    from yamabico.fuzz.scenario import FuzzScenario, ProcessSpec, PuSpec, to_toml
+
+    machine = FuzzScenario(
+        pus=(PuSpec("a"),),
+        processes=(ProcessSpec("a", 1, "P", 10, ops=(OpSend(("a", 2), 4, 0),)),),
+    )
+    toml = tmp_path / "counterexample-x.toml"
+    toml.write_text(to_toml(machine), encoding="utf-8")
+    before = digest(toml)
+    code, _, err = run(["record", str(toml), "-o", str(toml)], capsys)
+    assert code == 2 and "is the input" in err
+    assert digest(toml) == before and sorted(tmp_path.iterdir()) == [toml]
+    code, _, err = run(["record", str(toml), "-o", str(tmp_path / "c.mcap")], capsys)
+    assert code == 0, err
