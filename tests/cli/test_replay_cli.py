@@ -92,7 +92,7 @@ def test_without_a_display_it_says_so_in_one_line_and_writes_log_rrd(
     rrd = log.with_suffix(".rrd")
     assert code == 0 and rrd.is_file()
     assert stderr.count("\n") == 1
-    assert stderr.startswith("no display available")
+    assert stderr.startswith("warning: no display available")
     assert stderr.rstrip().endswith(f"open it with: rerun {rrd}")
     assert f"wrote {rrd}" in stdout
 
@@ -103,7 +103,7 @@ def test_quiet_prints_only_the_no_display_notice(
     no_display(monkeypatch)
     code, stdout, stderr = run(["replay", str(log), "--quiet"], capsys)
     assert (code, stdout) == (0, "")
-    assert stderr.startswith("no display available")
+    assert stderr.startswith("warning: no display available")
 
 
 def test_no_verify_skips_the_audit(

@@ -92,6 +92,12 @@ def outputs(
             run_json(["reproduce", str(diverged)], capsys),
         ],
         "scenarios": [run_json(["scenarios"], capsys)],
+        "replay": [
+            run_json(["replay", str(log), "--save", str(tmp_path / "c.rrd")], capsys),
+            run_json(
+                ["replay", str(bad), "--no-verify", "--save", str(tmp_path / "b.rrd")], capsys
+            ),
+        ],
         "scenarios --check FILE": [run_json(["scenarios", "--check", str(scenario)], capsys)],
     }
     clean = run_json(["fuzz", "--examples", "5", "--out", str(tmp_path / "f")], capsys)

@@ -22,14 +22,15 @@ from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
 from types import FrameType
+from typing import Any
 
 import click
 from rich.console import Console
 from rich.markup import escape
 from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
-from yamabico.cli.options import force_option, quiet_option
-from yamabico.cli.textout import count, seconds, show
+from yamabico.cli.options import force_option, json_option, quiet_option
+from yamabico.cli.textout import count, echo_json, seconds, show
 from yamabico.replay import ReplayResult, plan, replay_log, serve_web
 
 #: The signals that stop ``--serve`` as Ctrl-C does (a service manager's, a closed terminal's).
@@ -75,6 +76,25 @@ def _summary(result: ReplayResult, where: str) -> str:
             text += f"; {len(report.failed)} invariant(s) failed: {', '.join(report.failed)}"
             text += f" ({count(result.violations)} shown under /verify/violations)"
     return text
+
+
+def result_obj(result: ReplayResult, where: str) -> dict[str, Any]:
+    """``replay --json``: what the replay did (shape in docs/scripting.md)."""
+    report = result.report
+    return {
+        "events": result.events,
+        "messages": result.messages,
+        "complete": result.complete,
+        "problem": result.problem,
+        "t_end_us": result.t_end_us,
+        "output": where,
+        "verified": report is not None,
+        "ok": None if report is None else report.ok,
+        "failed": [] if report is None else report.failed,
+        "violations": result.violations,
+        "nodes": result.nodes,
+        "edges": result.edges,
+    }
 
 
 def err_console() -> Console:
@@ -126,6 +146,7 @@ def _replay(
     show_default=True,
     help="Sliding window of the occupancy plots [ms], as the verifier's.",
 )
+@json_option
 @quiet_option
 @click.pass_context
 def replay_cmd(
@@ -138,6 +159,7 @@ def replay_cmd(
     connect: str | None,
     no_verify: bool,
     window_ms: int,
+    as_json: bool,
     quiet: bool,
 ) -> None:
     """Replay LOG in Rerun: the robot in its maze and the kernel on one clock.
@@ -155,7 +177,7 @@ def replay_cmd(
     try:
         with stop_signals_raise():
             if chosen.notice:
-                click.echo(chosen.notice, err=True)
+                click.echo(f"warning: {chosen.notice}", err=True)
             result = _replay(
                 log,
                 lambda on_progress: replay_log(
@@ -167,11 +189,14 @@ def replay_cmd(
                 ),
                 quiet,
             )
-            if not quiet:
+            if as_json:
+                echo_json(result_obj(result, chosen.target.describe()))
+            elif not quiet:
                 show(_summary(result, chosen.target.describe()), markup=False)
             if chosen.serve is not None:
                 viewer = serve_web(chosen.serve, web_port=port)
-                click.echo(f"serving the web viewer at {viewer.url} (Ctrl-C stops it)")
+                # With --json, stdout holds the one JSON object: the URL goes to stderr.
+                click.echo(f"serving the web viewer at {viewer.url} (Ctrl-C stops it)", err=as_json)
                 viewer.wait()
     except Stopped as stop:
         ctx.exit(128 + stop.signum)
