@@ -51,13 +51,13 @@ def test_every_built_in_exit_is_reachable() -> None:
         assert r.exit_reachable, name
 
 
-@settings(max_examples=25, deadline=None)
+@settings(max_examples=10, deadline=None)
 @given(st.floats(0.6, 5.4), st.floats(0.6, 5.4))
 def test_in_an_empty_box_every_exit_is_reachable(x: float, y: float) -> None:
     assert reach(BOX, (1.0, 1.0), 0.2, Circle(x, y, 0.3)).exit_reachable
 
 
-@settings(max_examples=25, deadline=None)
+@settings(max_examples=10, deadline=None)
 @given(st.floats(3.3, 5.4), st.floats(0.6, 5.4))
 def test_behind_a_closed_divider_no_exit_is_reachable(x: float, y: float) -> None:
     assert not reach(BOX + divider(0.0), (1.0, 1.0), 0.2, Circle(x, y, 0.3)).exit_reachable

@@ -92,12 +92,17 @@ def _table(report: Report) -> list[Any]:
     return out
 
 
-def _audit_all(
+def audit_all(
     logs: tuple[Path, ...],
     audit: Callable[[Path, Callable[[int], None] | None], Report],
     quiet: bool,
 ) -> list[Entry]:
-    """Audit each log in turn; an unreadable one becomes an :class:`Unreadable` entry."""
+    """Audit each log in turn; an unreadable one becomes an :class:`Unreadable` entry.
+
+    ``audit(path, on_progress)`` audits one log (raising a ``YamabicoError`` when it
+    cannot be read); each unreadable log also gets its ``error:`` line on stderr.
+    On a terminal, unless ``quiet``, a bar per log counts the events read.
+    """
     entries: list[Entry] = []
     err = Console(stderr=True)
     bar = None
@@ -176,7 +181,7 @@ def verify_cmd(
     def audit(path: Path, on_progress: Callable[[int], None] | None) -> Report:
         return verify_log(path, window_ms=window_ms, only=selected, on_progress=on_progress)
 
-    entries = _audit_all(logs, audit, quiet)
+    entries = audit_all(logs, audit, quiet)
     if junit is not None:
         write_bytes(junit, to_junit(entries))
     if as_json:
