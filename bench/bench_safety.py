@@ -17,6 +17,7 @@ CPU time (``time.process_time``) and wall time, the best of ``--repeat`` runs.
 from __future__ import annotations
 
 import argparse
+import functools
 import os
 import tempfile
 import time
@@ -51,12 +52,14 @@ def main() -> None:
         sc = builtins.load(name)
         if sc.world is None or sc.start is None:
             continue
-        world, start = sc.world, sc.start
-        check = best(
-            lambda: reach(world.walls, (start.x, start.y), sc.robot_radius, world.exit),
-            args.repeat,
+        walls, xy, radius, goal = (
+            sc.world.walls,
+            (sc.start.x, sc.start.y),
+            sc.robot_radius,
+            sc.world.exit,
         )
-        rec = best(lambda: record(sc, 0, folder / "r.mcap"), args.repeat)
+        check = best(functools.partial(reach, walls, xy, radius, goal), args.repeat)
+        rec = best(functools.partial(record, sc, 0, folder / "r.mcap"), args.repeat)
         print(f"   {name:<12} {check[0]:>30.3f} s {rec[0]:>9.3f} s {check[0] / rec[0]:>7.2f}")
     log = folder / "maze.mcap"
     record(builtins.load("maze"), 0, log, duration_us=120 * US)

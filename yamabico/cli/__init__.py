@@ -1,7 +1,11 @@
 """The ``yamabico`` command: parses arguments, calls the packages, maps errors to exit codes.
 
 Exit codes, for every subcommand: 0 success, 1 a check failed, 2 bad input
-(one line ``error: ...`` on stderr, never a traceback; ``--debug`` shows one).
+(one line ``error: ...`` on stderr, never a traceback; ``--debug`` shows one),
+130 Ctrl-C, 128 + n a signal n that stopped ``replay --serve``. The options every
+command shares (``-q/--quiet``, ``--json``, ``--force``) are in
+:mod:`yamabico.cli.options`, the way they print in :mod:`yamabico.cli.textout`, and
+the checks of every output file in :mod:`yamabico.outputs` (``docs/scripting.md``).
 """
 
 from __future__ import annotations
