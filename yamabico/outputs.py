@@ -42,6 +42,7 @@ FORMATS: Final[dict[str, str]] = {
     ".json": "a JSON file",
     ".jsonl": "a JSON Lines file",
     ".toml": "a scenario (TOML)",
+    ".pftrace": "a Perfetto trace",
 }
 #: The suffix of the temporary file an output is written to before its rename.
 PART_SUFFIX: Final = ".part"

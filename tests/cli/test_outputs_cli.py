@@ -68,6 +68,8 @@ AGAINST_AN_INPUT: list[tuple[str, list[str], str]] = [
     ("replay", ["replay", "{log}", "--save", "{log}"], "log"),
     ("replay", ["replay", "{log}", "--save", "{dir}/hard.rrd", "--force"], "log"),  # hard link
     ("replay", ["replay", "{log}", "--save", "{log}", "--serve"], "log"),
+    ("export", ["export", "{log}", "--perfetto", "{log}", "--force"], "log"),
+    ("export", ["export", "{log}", "--perfetto", "{dir}/hard.rrd"], "log"),  # hard link
 ]
 
 #: Commands that write no file a user names (fuzz writes counterexample-<hash> files
@@ -102,7 +104,7 @@ def test_no_command_writes_over_one_of_its_inputs(
 
 def _writes_a_file(command: click.Command) -> bool:
     """Whether a command has an option naming a file it writes."""
-    names = {"output", "save", "junit"}
+    names = {"output", "save", "junit", "perfetto_out"}
     return any(isinstance(p, click.Option) and p.name in names for p in command.params)
 
 
@@ -124,6 +126,7 @@ EXISTING: list[tuple[list[str], str]] = [
     (["verify", "{log}", "--junit", "{dir}/out.xml"], "out.xml"),
     (["graph", "{log}", "-o", "{dir}/out.graphml"], "out.graphml"),
     (["replay", "{log}", "--save", "{dir}/out.rrd"], "out.rrd"),
+    (["export", "{log}", "--perfetto", "{dir}/out.pftrace", "--no-verify"], "out.pftrace"),
 ]
 
 
@@ -149,6 +152,7 @@ WRONG_SUFFIX: list[tuple[list[str], str]] = [
     (["replay", "{log}", "--save", "{dir}/out.mcap"], "use a .rrd name"),
     (["verify", "{log}", "--junit", "{dir}/out.json"], "use a .xml name"),
     (["graph", "{log}", "-o", "{dir}/out.mcap"], "use a .graphml or .dot or .json name"),
+    (["export", "{log}", "--perfetto", "{dir}/out.mcap"], "use a .pftrace name"),
 ]
 
 

@@ -58,6 +58,7 @@ def commands(log: Path, tmp: Path) -> list[list[str]]:
         ["scenarios"],
         ["fuzz", "--examples", "5", "--out", str(tmp / "f")],
         ["replay", str(log), "--save", str(tmp / "x.rrd")],
+        ["export", str(log), "--perfetto", str(tmp / "x.pftrace"), "--no-verify"],
     ]
 
 
@@ -67,9 +68,9 @@ def test_quiet_prints_nothing_and_keeps_the_exit_code(
     invocations = commands(deep, tmp_path)
     assert {argv[0] for argv in invocations} == set(COMMANDS)
     for argv in invocations:
-        loud, _, _ = run(argv + ["--force"] * (argv[0] in ("record", "graph", "replay")), capsys)
-        code, out, err = run([*argv, "-q", "--force"] if argv[0] in ("record", "graph", "replay")
-                             else [*argv, "-q"], capsys)  # fmt: skip
+        force = ["--force"] if argv[0] in ("record", "graph", "replay", "export") else []
+        loud, _, _ = run([*argv, *force], capsys)
+        code, out, err = run([*argv, "-q", *force], capsys)
         assert (code, out, err) == (loud, "", ""), argv
 
 

@@ -92,6 +92,9 @@ def outputs(
             run_json(["reproduce", str(diverged)], capsys),
         ],
         "scenarios": [run_json(["scenarios"], capsys)],
+        "export": [
+            run_json(["export", str(log), "--perfetto", str(tmp_path / "c.pftrace")], capsys)
+        ],
         "replay": [
             run_json(["replay", str(log), "--save", str(tmp_path / "c.rrd")], capsys),
             run_json(

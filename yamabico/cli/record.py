@@ -68,8 +68,11 @@ def default_output(name: str, seed: int, duration_us: int, default_us: int) -> P
     return LOGS / f"{name}-s{seed}{tag}.mcap"
 
 
-def same_run(name: str, text: str, seed: int, duration_us: int) -> Callable[[Path], bool]:
-    """Whether an existing log was recorded from this scenario, seed and duration.
+def same_run(
+    name: str, text: str, seed: int, duration_us: int, *, foxglove: bool = True
+) -> Callable[[Path], bool]:
+    """Whether an existing log was recorded from this scenario, seed and duration
+    (and with the Foxglove channels or without them, as this run will be).
 
     Such a file holds the very bytes the run is about to write (a run is a pure
     function of them and the version), so replacing it loses nothing.
@@ -81,12 +84,16 @@ def same_run(name: str, text: str, seed: int, duration_us: int) -> Callable[[Pat
         try:
             with open_log(path) as log:
                 meta = log.metadata
-                return (
+                same = (
                     meta.get("scenario") == name
                     and meta.get("seed") == str(seed)
                     and meta.get("duration_us") == str(duration_us)
                     and meta.get("yamabico_version") == __version__
                     and log.scenario_text == text
+                )
+                # (The one setting the metadata does not say: a pass over the log.)
+                return same and foxglove == any(
+                    topic.startswith("/foxglove/") for topic in log.message_counts
                 )
         except YamabicoError:
             return False
@@ -104,6 +111,7 @@ def choose_output(
     default_us: int,
     inputs: list[Path],
     force: bool,
+    foxglove: bool = True,
 ) -> Path:
     """The log's path, checked: never an input, never an existing file without ``--force``."""
     if output is not None:
@@ -122,7 +130,7 @@ def choose_output(
         inputs=inputs,
         suffixes=(".mcap",),
         force=force,
-        replaceable=same_run(name, text, seed, duration_us),
+        replaceable=same_run(name, text, seed, duration_us, foxglove=foxglove),
     )
 
 
@@ -214,6 +222,12 @@ def with_bar(
 )
 @force_option
 @click.option("--strict", is_flag=True, help="Refuse (exit 2) a scenario that cannot work.")
+@click.option(
+    "--no-foxglove",
+    "no_foxglove",
+    is_flag=True,
+    help="Leave out the Foxglove channels (/foxglove/scene, tf, pose, log).",
+)
 @json_option
 @quiet_option
 def record_cmd(
@@ -223,6 +237,7 @@ def record_cmd(
     output: Path | None,
     force: bool,
     strict: bool,
+    no_foxglove: bool,
     as_json: bool,
     quiet: bool,
 ) -> None:
@@ -233,6 +248,7 @@ def record_cmd(
       yamabico record                       # the maze -> logs/maze-s0.mcap
       yamabico record l-corner --seed 3
       yamabico record my-maze.toml --duration 60 -o /tmp/run.mcap
+      yamabico record --no-foxglove          # only /rcs/events and /sim/*
     """
     inputs = [Path(scenario)] if Path(scenario).is_file() else []
     fuzz_text = _fuzz_scenario_text(scenario)
@@ -257,17 +273,30 @@ def record_cmd(
         default_us=default_us,
         inputs=inputs,
         force=force,
+        foxglove=not no_foxglove,
     )
     if fuzz_text is not None:
         summary = with_bar(
-            name, until, quiet, lambda _: record_fuzz(fuzz_text, seed, path, duration_us=until)
+            name,
+            until,
+            quiet,
+            lambda _: record_fuzz(
+                fuzz_text, seed, path, duration_us=until, foxglove=not no_foxglove
+            ),
         )
     else:
         summary = with_bar(
             name,
             until,
             quiet,
-            lambda on_progress: record(sc, seed, path, duration_us=until, on_progress=on_progress),
+            lambda on_progress: record(
+                sc,
+                seed,
+                path,
+                duration_us=until,
+                on_progress=on_progress,
+                foxglove=not no_foxglove,
+            ),
         )
     if as_json:
         echo_json(summary_obj(summary, name, seed))
