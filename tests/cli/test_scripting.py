@@ -59,6 +59,7 @@ def commands(log: Path, tmp: Path) -> list[list[str]]:
         ["fuzz", "--examples", "5", "--out", str(tmp / "f")],
         ["replay", str(log), "--save", str(tmp / "x.rrd")],
         ["export", str(log), "--perfetto", str(tmp / "x.pftrace"), "--no-verify"],
+        ["timing", str(log)],
     ]
 
 

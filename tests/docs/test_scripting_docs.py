@@ -92,6 +92,7 @@ def outputs(
             run_json(["reproduce", str(diverged)], capsys),
         ],
         "scenarios": [run_json(["scenarios"], capsys)],
+        "timing": [run_json(["timing", str(log), "--chain", "WALW,FLW"], capsys)],
         "export": [
             run_json(["export", str(log), "--perfetto", str(tmp_path / "c.pftrace")], capsys)
         ],

@@ -140,6 +140,9 @@ def _replay(
 @click.option("--connect", metavar="URL", help="Stream to a running viewer (URL or port).")
 @click.option("--no-verify", is_flag=True, help="Do not audit the log (no /verify/violations).")
 @click.option(
+    "--timing", is_flag=True, help="Add each process's response-time track (docs/timing.md)."
+)
+@click.option(
     "--window-ms",
     type=click.IntRange(min=1),
     default=1000,
@@ -158,6 +161,7 @@ def replay_cmd(
     port: int | None,
     connect: str | None,
     no_verify: bool,
+    timing: bool,
     window_ms: int,
     as_json: bool,
     quiet: bool,
@@ -186,6 +190,7 @@ def replay_cmd(
                     check=not no_verify,
                     window_ms=window_ms,
                     on_progress=on_progress,
+                    timing=timing,
                 ),
                 quiet,
             )

@@ -11,6 +11,7 @@ from __future__ import annotations
 import io
 import json
 import sys
+from collections.abc import Callable
 from typing import Any
 
 import click
@@ -43,17 +44,21 @@ def stdout_is_terminal() -> bool:
 
 def show(*renderables: RenderableType, markup: bool = True) -> None:
     """Print to stdout: rich on a terminal, plain unwrapped lines otherwise."""
-    if stdout_is_terminal():
-        console = Console(highlight=False)
+
+    def draw(console: Console) -> None:
         for r in renderables:
             console.print(r, markup=markup)
+
+    show_with(draw)
+
+
+def show_with(draw: Callable[[Console], None]) -> None:
+    """Let ``draw`` print on a console: stdout's on a terminal, else plain unwrapped lines."""
+    if stdout_is_terminal():
+        draw(Console(highlight=False))
         return
     buffer = io.StringIO()
-    plain = Console(
-        file=buffer, width=PIPE_WIDTH, color_system=None, highlight=False, soft_wrap=True
-    )
-    for r in renderables:
-        plain.print(r, markup=markup)
+    draw(Console(file=buffer, width=PIPE_WIDTH, color_system=None, highlight=False, soft_wrap=True))
     text = "\n".join(line.rstrip() for line in buffer.getvalue().splitlines())
     click.echo(text)
     sys.stdout.flush()

@@ -10,6 +10,7 @@ incomplete log fails ``log-complete``), else 0.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -21,9 +22,11 @@ from rich.progress import BarColumn, Progress, TaskID, TextColumn, TimeElapsedCo
 from rich.table import Table
 
 from yamabico.cli.options import force_option, json_option, quiet_option
-from yamabico.cli.textout import count, echo_json, percent, show
+from yamabico.cli.textout import count, echo_json, percent, show, show_with
+from yamabico.cli.timing import render as render_timing
 from yamabico.errors import YamabicoError
 from yamabico.outputs import check_output, write_bytes
+from yamabico.timing import TimingReport, timing_log
 from yamabico.trace.reader import open_log
 from yamabico.verify import (
     IDS,
@@ -155,6 +158,12 @@ def audit_all(
 )
 @click.option("--only", metavar="ID,...", help="Report only these invariant ids.")
 @quiet_option
+@click.option(
+    "--timing",
+    "with_timing",
+    is_flag=True,
+    help="Also judge response times against their bounds (yamabico timing, docs/timing.md).",
+)
 @click.pass_context
 def verify_cmd(
     ctx: click.Context,
@@ -165,6 +174,7 @@ def verify_cmd(
     window_ms: int,
     only: str | None,
     quiet: bool,
+    with_timing: bool = False,
 ) -> None:
     """Audit each LOG against the paper's rules (the 15 invariants of docs/invariants.md).
 
@@ -173,6 +183,7 @@ def verify_cmd(
       yamabico verify logs/corridor-s0.mcap
       yamabico verify logs/*.mcap --json --junit audit.xml
       yamabico verify run.mcap --only priority-dispatch,buffers-freed
+      yamabico verify run.mcap --timing
     """
     selected = parse_only(only.split(",")) if only is not None else None
     if junit is not None:
@@ -184,18 +195,35 @@ def verify_cmd(
     entries = audit_all(logs, audit, quiet)
     if junit is not None:
         write_bytes(junit, to_junit(entries))
+    # Response times of the readable logs only (an unreadable one has its entry already).
+    timings = {
+        i: timing_log(e.path)
+        for i, e in enumerate(entries)
+        if with_timing and not isinstance(e, Unreadable)
+    }
     if as_json:
-        echo_json(to_json_obj(entries))
+        obj = to_json_obj(entries)
+        if with_timing:
+            obj["ok"] = obj["ok"] and all(t.ok for t in timings.values())
+            for i, t in timings.items():
+                obj["logs"][i]["timing"] = t.to_json_obj()
+        echo_json(obj)
     elif not quiet:
-        for entry in entries:
+        for i, entry in enumerate(entries):
             if isinstance(entry, Unreadable):
                 show(f"[bold red]unreadable:[/] {escape(entry.error)}")
-            else:
-                show(*_table(entry))
+                continue
+            show(*_table(entry))
+            if i in timings:
+                show_with(functools.partial(_draw_timing, timings[i]))
     if any(isinstance(e, Unreadable) for e in entries):
         ctx.exit(EXIT_UNREADABLE)
-    if not all(e.ok for e in entries):
+    if not all(e.ok for e in entries) or not all(t.ok for t in timings.values()):
         ctx.exit(EXIT_FAILED)
+
+
+def _draw_timing(t: TimingReport, console: Console) -> None:
+    render_timing(t, console)
 
 
 def graph_obj(output: Path, nodes: int, edges: int, problem: str | None) -> dict[str, Any]:
