@@ -26,6 +26,7 @@ if TYPE_CHECKING:
     from yamabico.fuzz.campaign import CampaignResult
     from yamabico.fuzz.campaign import Progress as CampaignProgress
     from yamabico.fuzz.counterexample import CounterexampleFiles
+    from yamabico.props import Property
 
 EXIT_OK = 0
 EXIT_FAILED = 1
@@ -149,10 +150,23 @@ def _check_out_dir(folder: Path) -> None:
     show_default=True,
     help="Where a counterexample is written.",
 )
+@click.option(
+    "--props",
+    "props_files",
+    multiple=True,
+    type=click.Path(dir_okay=False, path_type=Path),
+    help="Also check these properties on every run (repeatable; docs/properties.md).",
+)
 @json_option
 @quiet_option
 def fuzz(
-    examples: int, seed: int, max_events: int, out_dir: str, as_json: bool, quiet: bool
+    examples: int,
+    seed: int,
+    max_events: int,
+    out_dir: str,
+    props_files: tuple[Path, ...],
+    as_json: bool,
+    quiet: bool,
 ) -> None:
     """Fuzz the kernel with generated machines; shrink and save any counterexample.
 
@@ -160,6 +174,7 @@ def fuzz(
     Examples:
       yamabico fuzz                          # 200 machines, seed 0
       yamabico fuzz --examples 5000 --seed 7 --out /tmp/fuzz
+      yamabico fuzz --props my.props         # a property failing is a counterexample
     """
     # Imported here: Hypothesis takes a quarter of a second to load, which every
     # other command would pay at start-up.
@@ -167,8 +182,13 @@ def fuzz(
     from yamabico.fuzz.counterexample import write_counterexample
     from yamabico.fuzz.scenario import process_count, total_ops
 
+    props: tuple[Property, ...] = ()
+    if props_files:  # the property language is imported only then
+        from yamabico.cli.propcheck import load_files
+
+        props = tuple(load_files(props_files))
     _check_out_dir(Path(out_dir))
-    config = CampaignConfig(examples=examples, seed=seed, max_events=max_events)
+    config = CampaignConfig(examples=examples, seed=seed, max_events=max_events, props=props)
     # Commands must stay on one line to be copied; piped, no colour and no padding.
     out = Console(soft_wrap=True, highlight=False, no_color=not stdout_is_terminal())
     err = Console(stderr=True)
@@ -218,4 +238,7 @@ def fuzz(
     out.print(f"scenario:       {files.scenario}", highlight=False)
     for what, command in files.commands():
         out.print(f"{what + ':':15} {command}", highlight=False, markup=False)
+    if props_files and any(f in {p.name for p in props} for f in failure.failed):
+        given = " ".join(f"--props {f}" for f in props_files)
+        out.print(f"{'properties:':15} yamabico verify {files.log} {given}", highlight=False)
     raise click.exceptions.Exit(EXIT_FAILED)

@@ -75,6 +75,12 @@ def _summary(result: ReplayResult, where: str) -> str:
         else:
             text += f"; {len(report.failed)} invariant(s) failed: {', '.join(report.failed)}"
             text += f" ({count(result.violations)} shown under /verify/violations)"
+    props = result.properties
+    if props is not None and props.results:
+        if props.ok:
+            text += f"; every property holds ({len(props.results)})"
+        else:
+            text += f"; {len(props.failed)} property(ies) failed: {', '.join(props.failed)}"
     return text
 
 
@@ -149,6 +155,14 @@ def _replay(
     show_default=True,
     help="Sliding window of the occupancy plots [ms], as the verifier's.",
 )
+@click.option(
+    "--props",
+    "props_files",
+    multiple=True,
+    type=click.Path(dir_okay=False, path_type=Path),
+    help="Show these properties' violations and pass/fail tracks (repeatable).",
+)
+@click.option("--no-log-props", is_flag=True, help="Skip the log's own [[properties]].")
 @json_option
 @quiet_option
 @click.pass_context
@@ -165,6 +179,8 @@ def replay_cmd(
     window_ms: int,
     as_json: bool,
     quiet: bool,
+    props_files: tuple[Path, ...],
+    no_log_props: bool,
 ) -> None:
     """Replay LOG in Rerun: the robot in its maze and the kernel on one clock.
 
@@ -174,6 +190,9 @@ def replay_cmd(
       yamabico replay logs/maze-s0.mcap --save maze.rrd  # then: rerun maze.rrd
       yamabico replay logs/maze-s0.mcap --serve          # web viewer on 127.0.0.1
     """
+    from yamabico.cli.propcheck import load_files
+
+    props = load_files(props_files)
     if port is not None and not serve:
         raise click.UsageError("--port needs --serve")
     chosen = plan(log, save=save, serve=serve, connect=connect, force=force)
@@ -191,6 +210,8 @@ def replay_cmd(
                     window_ms=window_ms,
                     on_progress=on_progress,
                     timing=timing,
+                    props=props,
+                    log_props=not no_log_props,
                 ),
                 quiet,
             )

@@ -11,9 +11,11 @@ incomplete log fails ``log-complete``), else 0.
 from __future__ import annotations
 
 import functools
+import json
+import sys
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import click
 from rich.console import Console
@@ -58,7 +60,28 @@ def verdict(report: Report) -> str:
     return "[green]all invariants hold[/]"
 
 
-def _table(report: Report) -> list[Any]:
+if TYPE_CHECKING:
+    from yamabico.props import Property
+    from yamabico.props import Report as PropsReport
+
+
+def _mentions_properties(path: Path) -> bool:
+    """Whether the log's scenario may carry ``[[properties]]`` (a cheap look: the
+    property language is imported only for a log that may need it)."""
+    try:
+        with open_log(path) as log:
+            text = log.scenario_text
+    except YamabicoError:
+        return False  # unreadable: its entry says so (the audit of the batch goes on)
+    return bool(text and "properties" in text)
+
+
+def _render(report: Report, console: Console, props: PropsReport | None = None) -> None:
+    for item in _table(report, props):
+        console.print(item)
+
+
+def _table(report: Report, props: PropsReport | None = None) -> list[Any]:
     table = Table(
         title=f"{escape(report.path)}: {count(report.events)} events"
         + ("" if report.complete else f" (incomplete: {escape(report.problem or '?')})"),
@@ -80,6 +103,15 @@ def _table(report: Report) -> list[Any]:
             count(r.count),
             escape(example),
         )
+    if props is not None and props.results:
+        table.columns[0].header = "invariant / property"
+        table.add_section()
+    for p in props.results if props is not None else []:
+        w = p.violations[0] if p.violations else None
+        result = {"pass": "[green]pass[/]", "vacuous": "[yellow]vacuous[/]"}.get(
+            p.verdict, "[bold red]FAIL[/]"
+        )
+        table.add_row(escape(p.id), result, count(p.count), escape(str(w or "")))
     out: list[Any] = [table]
     occ = next((r for r in report.invariants if r.id == "occupancy-under-100"), None)
     if occ is not None:
@@ -92,6 +124,17 @@ def _table(report: Report) -> list[Any]:
                 f"[{count(peak['start_us'])}, {count(peak['end_us'])}) us; {escape(shares)}"
             )
     out.append(verdict(report))
+    if props is not None and props.results:
+        vacuous = [r.id for r in props.results if r.ok and r.vacuous]
+        out.append(
+            (
+                "[green]all properties hold[/]"
+                if props.ok
+                else f"[bold red]{len(props.failed)} property(ies) failed:[/] "
+                f"{escape(', '.join(props.failed))}"
+            )
+            + (f" ({len(vacuous)} vacuous: {escape(', '.join(vacuous))})" if vacuous else "")
+        )
     return out
 
 
@@ -156,7 +199,19 @@ def audit_all(
     show_default=True,
     help="Sliding window of occupancy-under-100 [ms].",
 )
-@click.option("--only", metavar="ID,...", help="Report only these invariant ids.")
+@click.option("--only", metavar="ID,...", help="Report only these invariant ids or property names.")
+@click.option(
+    "--props",
+    "props_files",
+    multiple=True,
+    type=click.Path(dir_okay=False, path_type=Path),
+    help="Also check the properties of this file (repeatable; docs/properties.md).",
+)
+@click.option(
+    "--no-log-props",
+    is_flag=True,
+    help="Do not check the properties the log's own scenario carries ([[properties]]).",
+)
 @quiet_option
 @click.option(
     "--timing",
@@ -174,6 +229,8 @@ def verify_cmd(
     window_ms: int,
     only: str | None,
     quiet: bool,
+    props_files: tuple[Path, ...] = (),
+    no_log_props: bool = False,
     with_timing: bool = False,
 ) -> None:
     """Audit each LOG against the paper's rules (the 15 invariants of docs/invariants.md).
@@ -183,11 +240,34 @@ def verify_cmd(
       yamabico verify logs/corridor-s0.mcap
       yamabico verify logs/*.mcap --json --junit audit.xml
       yamabico verify run.mcap --only priority-dispatch,buffers-freed
+      yamabico verify run.mcap --props scenarios/props/walw.props
       yamabico verify run.mcap --timing
     """
-    selected = parse_only(only.split(",")) if only is not None else None
     if junit is not None:
         check_output(junit, inputs=logs, suffixes=(".xml",), force=force, what="--junit")
+    maybe = not no_log_props and any(_mentions_properties(path) for path in logs)
+    if props_files or maybe:
+        from yamabico.cli.propcheck import has_log_props, load_files
+
+        file_props = load_files(props_files)
+        with_props = bool(file_props) or (maybe and any(has_log_props(path) for path in logs))
+    else:
+        file_props, with_props = [], False
+    if with_props:
+        _verify_with_props(
+            ctx,
+            logs,
+            file_props,
+            not no_log_props,
+            as_json,
+            junit,
+            window_ms,
+            only,
+            quiet,
+            with_timing,
+        )
+        return
+    selected = parse_only(only.split(",")) if only is not None else None
 
     def audit(path: Path, on_progress: Callable[[int], None] | None) -> Report:
         return verify_log(path, window_ms=window_ms, only=selected, on_progress=on_progress)
@@ -235,6 +315,73 @@ def graph_obj(output: Path, nodes: int, edges: int, problem: str | None) -> dict
         "complete": problem is None,
         "problem": problem,
     }
+
+
+def _verify_with_props(
+    ctx: click.Context,
+    logs: tuple[Path, ...],
+    file_props: list[Property],
+    log_props: bool,
+    as_json: bool,
+    junit: Path | None,
+    window_ms: int,
+    only: str | None,
+    quiet: bool,
+    with_timing: bool,
+) -> None:
+    """``verify`` with user properties: the same outputs, a row per property added."""
+    from yamabico.cli.propcheck import add_junit, audit
+    from yamabico.cli.propcheck import to_json as props_json
+
+    err = Console(stderr=True)
+    pairs: list[tuple[Report, PropsReport]] = []
+    with Progress(
+        TextColumn("{task.description}"),
+        BarColumn(),
+        TextColumn("{task.completed:,.0f} events"),
+        TimeElapsedColumn(),
+        console=err,
+        transient=True,
+        disable=quiet or not err.is_terminal,
+    ) as bar:
+        for path in logs:
+            task = bar.add_task(escape(str(path)), total=None)
+
+            def show(n: int, task: TaskID = task) -> None:
+                bar.update(task, completed=n)
+
+            pairs.append(
+                audit(
+                    path,
+                    file_props,
+                    log_props=log_props,
+                    window_ms=window_ms,
+                    only=only,
+                    on_progress=show,
+                )
+            )
+    if junit is not None:
+        xml = add_junit(to_junit([r for r, _ in pairs]), [p for _, p in pairs])
+        try:
+            junit.write_bytes(xml)
+        except OSError as exc:
+            raise click.ClickException(f"cannot write {junit}: {exc.strerror}") from None
+    timings = [timing_log(path) for path in logs] if with_timing else []
+    ok = all(r.ok and p.ok for r, p in pairs) and all(t.ok for t in timings)
+    if as_json:
+        entries = [props_json(r, p) for r, p in pairs]
+        for entry, t in zip(entries, timings, strict=False):
+            entry["timing"] = t.to_json_obj()
+        click.echo(json.dumps({"ok": ok, "logs": entries}))
+    else:
+        console = Console(highlight=False)
+        for i, (report, preport) in enumerate(pairs):
+            _render(report, console, preport)
+            if with_timing:
+                render_timing(timings[i], console)
+    sys.stdout.flush()
+    if not ok:
+        ctx.exit(1)
 
 
 @click.command("graph")
