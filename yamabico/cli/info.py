@@ -200,6 +200,8 @@ def info(log: Path, as_json: bool, quiet: bool) -> None:
     """
     with open_log(log) as reader:
         summary = summarize(reader)
+    for note in reader.notes:
+        click.echo(f"note: {note}", err=True)
     if as_json:
         echo_json(summary_obj(summary))
         return

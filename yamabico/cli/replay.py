@@ -215,6 +215,8 @@ def replay_cmd(
                 ),
                 quiet,
             )
+            for note in result.notes:
+                click.echo(f"note: {note}", err=True)
             if as_json:
                 echo_json(result_obj(result, chosen.target.describe()))
             elif not quiet:

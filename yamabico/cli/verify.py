@@ -273,6 +273,9 @@ def verify_cmd(
         return verify_log(path, window_ms=window_ms, only=selected, on_progress=on_progress)
 
     entries = audit_all(logs, audit, quiet)
+    for entry in entries:
+        for note in entry.notes if isinstance(entry, Report) else ():
+            click.echo(f"note: {note}", err=True)
     if junit is not None:
         write_bytes(junit, to_junit(entries))
     # Response times of the readable logs only (an unreadable one has its entry already).
@@ -408,6 +411,8 @@ def graph_cmd(log: Path, output: Path, force: bool, as_json: bool, quiet: bool) 
     with open_log(log) as reader:
         g = build_graph(reader.events())
         problem = None if reader.complete else reader.problem
+    for note in reader.notes:
+        click.echo(f"note: {note}", err=True)
     write_graph(g, output)
     if problem is not None:
         click.echo(f"warning: {log} is incomplete ({problem}); graph of what was read", err=True)
