@@ -54,6 +54,7 @@ import atexit
 import contextlib
 import os
 import signal
+import struct
 import warnings
 import weakref
 from collections.abc import Callable, Iterator, Mapping
@@ -62,12 +63,14 @@ from types import FrameType, TracebackType
 from typing import Any, BinaryIO, Final
 
 import msgspec
+from mcap.records import MessageIndex
 from mcap.writer import LIBRARY_IDENTIFIER, CompressionType, Writer
 
 from yamabico import __version__
 from yamabico.outputs import AtomicFile
 from yamabico.trace import events
 from yamabico.trace.events import Event, RunEnd
+from yamabico.trace.records import events as events_of
 
 EVENTS_TOPIC: Final = "/rcs/events"
 EVENTS_SCHEMA_NAME: Final = "yamabico.trace.Event"
@@ -85,6 +88,9 @@ _MESSAGE_OVERHEAD: Final = 31
 _NS_PER_US: Final = 1000
 _U32: Final = 0xFFFFFFFF
 _U64_MAX: Final = 2**64 - 1
+#: A message record's head: opcode 0x05, length, channel id, sequence, log and publish time.
+_MESSAGE_HEAD: Final = struct.Struct("<BQHIQQ").pack
+_MESSAGE_OPCODE: Final = 0x05
 #: The metadata key of the run's start time (ns since the Unix epoch), when it has one.
 START_TIME_KEY: Final = "start_time_ns"
 _RESERVED_KEYS: Final = (
@@ -157,8 +163,14 @@ class McapWriter:
         self._channel_seq: dict[int, int] = {}
         self._pending = 0  # uncompressed bytes in the chunk in progress
         self._channel_id = self._register(EVENTS_TOPIC, EVENTS_SCHEMA_NAME, events.json_schema())
-        self._encode = msgspec.json.Encoder().encode
-        self._add = self._writer.add_message
+        encoder = msgspec.json.Encoder()
+        self._encode = encoder.encode
+        self._encode_lines = encoder.encode_lines
+        # The mcap Writer's per-message path costs about 2 us a message; messages are
+        # appended to its chunk builder here instead, byte for byte as add_message
+        # would (pinned by the golden logs), and its statistics kept the same way.
+        self._stats = self._writer._Writer__statistics  # type: ignore[attr-defined]
+        self._chunk = self._writer._Writer__chunk_builder  # type: ignore[attr-defined]
         self._emitting = False
         self._closed = False
         self.events_written = 0
@@ -171,18 +183,61 @@ class McapWriter:
     def emit(self, event: Event) -> None:
         """Write one kernel event as one message on ``/rcs/events``."""
         self._emitting = True
-        data = self._encode(event)
         t_ns = event.t * _NS_PER_US + self._origin_ns
         if not 0 <= t_ns <= _U64_MAX:
             # MCAP times are u64; the JSON keeps the true value for the verifier.
             t_ns = 0 if t_ns < 0 else _U64_MAX
-        self._add(self._channel_id, t_ns, data, t_ns, event.seq & _U32)
+        self._append(self._channel_id, t_ns, self._encode(event), event.seq & _U32)
         self.last_event = event
         self.events_written += 1
+        self._emitting = False
+
+    def emit_batch(self, seq: int, records: list[Any]) -> None:
+        """Write a batch of the kernel's records (``yamabico.trace.sink.BatchSink``).
+
+        The batch's events are encoded in one call, as lines (JSON never holds a raw
+        newline), which costs half as much as one call per event.
+        """
+        self._emitting = True
+        batch = events_of(seq, records)
+        lines = self._encode_lines(batch).split(b"\n")
+        append, channel = self._append, self._channel_id
+        origin = self._origin_ns
+        for event, data in zip(batch, lines, strict=False):
+            t_ns = event.t * _NS_PER_US + origin
+            if not 0 <= t_ns <= _U64_MAX:
+                t_ns = 0 if t_ns < 0 else _U64_MAX
+            append(channel, t_ns, data, event.seq & _U32)
+        if batch:
+            self.last_event = batch[-1]
+            self.events_written += len(batch)
+        self._emitting = False
+
+    def _append(self, channel_id: int, t_ns: int, data: bytes, sequence: int) -> None:
+        """Add one message to the chunk in progress, as ``Writer.add_message`` does."""
+        stats = self._stats
+        if stats.message_count == 0 or t_ns < stats.message_start_time:
+            stats.message_start_time = t_ns
+        if t_ns > stats.message_end_time:
+            stats.message_end_time = t_ns
+        stats.channel_message_counts[channel_id] += 1
+        stats.message_count += 1
+        chunk = self._chunk
+        if chunk.num_messages == 0 or t_ns < chunk.message_start_time:
+            chunk.message_start_time = t_ns
+        if t_ns > chunk.message_end_time:
+            chunk.message_end_time = t_ns
+        out = chunk.record_writer._buffer
+        index = chunk.message_indices.get(channel_id)
+        if index is None:
+            index = chunk.message_indices[channel_id] = MessageIndex(channel_id, [])
+        index.records.append((t_ns, out.tell()))
+        chunk.num_messages += 1
+        out.write(_MESSAGE_HEAD(_MESSAGE_OPCODE, 22 + len(data), channel_id, sequence, t_ns, t_ns))
+        out.write(data)
         self._pending += len(data) + _MESSAGE_OVERHEAD
         if self._pending > self._chunk_size:
             self.flush()
-        self._emitting = False
 
     # -- extra channels (the simulator's /sim/* topics) --------------------
 
@@ -204,10 +259,7 @@ class McapWriter:
         t_ns = min(max(t_us * _NS_PER_US + self._origin_ns, 0), _U64_MAX)
         seq = self._channel_seq[channel_id]
         self._channel_seq[channel_id] = seq + 1
-        self._add(channel_id, t_ns, data, t_ns, seq & _U32)
-        self._pending += len(data) + _MESSAGE_OVERHEAD
-        if self._pending > self._chunk_size:
-            self.flush()
+        self._append(channel_id, t_ns, data, seq & _U32)
 
     def _register(self, topic: str, schema_name: str, schema: dict[str, Any]) -> int:
         data = _canonical_json(schema)
