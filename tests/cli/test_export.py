@@ -64,7 +64,7 @@ def test_an_existing_output_is_kept_without_force(
     out = tmp_path / "c.pftrace"
     out.write_bytes(b"mine")
     code, _text, err = run(["export", str(log), "--perfetto", str(out)], capsys)
-    assert code == 2 and err == f"error: output {out} exists; pass --force to replace it\n"
+    assert code == 2 and err == f"error: --perfetto {out} exists; pass --force to replace it\n"
     assert out.read_bytes() == b"mine"
     code, _text, err = run(["export", str(log), "--perfetto", str(out), "--force"], capsys)
     assert code == 0, err
@@ -77,7 +77,7 @@ def test_the_input_is_never_the_output_even_with_force(
     copy = tmp_path / "copy.mcap"
     copy.write_bytes(log.read_bytes())
     code, _text, err = run(["export", str(copy), "--perfetto", str(copy), "--force"], capsys)
-    assert code == 2 and "is the input log" in err
+    assert code == 2 and "is the input" in err
     assert copy.read_bytes() == log.read_bytes()
 
 
@@ -97,7 +97,8 @@ def test_a_missing_output_folder_is_one_line(
 ) -> None:
     out = tmp_path / "no" / "x.pftrace"
     code, _text, err = run(["export", str(log), "--perfetto", str(out)], capsys)
-    assert code == 2 and err == f"error: output folder {out.parent} does not exist\n"
+    assert code == 2 and err.count("\n") == 1
+    assert err.startswith(f"error: cannot write {out}: the folder {out.parent} does not exist")
 
 
 def test_violations_become_instants_unless_no_verify(

@@ -137,8 +137,10 @@ def test_each_complete_chunk_is_on_disk_before_close(tmp_path: Path) -> None:
     for event in run:
         writer.emit(event)
     snapshot = tmp_path / "snapshot.mcap"
-    snapshot.write_bytes(path.read_bytes())  # what a hard kill now would leave
+    assert not path.exists()  # written beside its name until it is finished
+    snapshot.write_bytes(Path(writer.part_path).read_bytes())  # what a hard kill now would leave
     writer.close()
+    assert path.exists() and not Path(writer.part_path).exists()
     with open_log(snapshot) as log:
         read = list(log.events())
         assert not log.complete
@@ -253,14 +255,18 @@ def test_keyboard_interrupt_in_the_with_block_finishes_the_log(tmp_path: Path) -
     assert isinstance(read[-1], ev.RunEnd) and read[-1].reason == "interrupted"
 
 
-def test_an_error_in_the_with_block_leaves_a_readable_incomplete_log(tmp_path: Path) -> None:
+def test_an_error_in_the_with_block_leaves_a_readable_incomplete_log_aside(
+    tmp_path: Path,
+) -> None:
     run = ping_pong(1, run_end=False)
     path = tmp_path / "run.mcap"
+    path.write_bytes(b"the user's previous log")
     with pytest.raises(RuntimeError), McapWriter(path, scenario_name="s", seed=0) as w:
         for event in run:
             w.emit(event)
         raise RuntimeError("kernel bug")
-    with open_log(path) as log:
+    assert path.read_bytes() == b"the user's previous log"  # not replaced by half a run
+    with open_log(w.part_path) as log:
         assert list(log.events()) == run
         assert not log.complete and "not run_end" in (log.problem or "")
 
@@ -303,10 +309,58 @@ def test_a_hard_kill_leaves_every_complete_chunk_readable(tmp_path: Path) -> Non
     assert proc.stdout is not None and proc.stdout.readline() == b"ready\n"
     proc.kill()
     proc.wait()
-    with open_log(path) as log:
+    assert not path.exists()  # no half log under the user's name
+    (part,) = tmp_path.glob("killed.mcap.*.part")
+    with open_log(part) as log:
         assert (log.metadata["seed"], log.scenario_text) == ("7", "x = 1\n")
         read = list(log.events())
         assert not log.complete
         assert "cut short" in (log.problem or "")
     assert len(read) > 4000
     assert read == ping_pong(3000, run_end=False)[: len(read)]
+
+
+def test_a_writer_dropped_without_close_still_finishes_its_file(tmp_path: Path) -> None:
+    import gc
+
+    run = ping_pong(50)
+    path = tmp_path / "forgot.mcap"
+    writer = McapWriter(path, scenario_name="pingpong", seed=0)
+    for event in run:
+        writer.emit(event)
+    with pytest.warns(RuntimeWarning, match="never closed"):
+        del writer
+        gc.collect()
+    with open_log(path) as log:
+        assert list(log.events()) == run
+        assert log.complete
+
+
+_FORGETFUL = """
+import sys
+from tests.trace.strategies import ping_pong
+from yamabico.trace.writer import McapWriter
+writer = McapWriter(sys.argv[1], scenario_name="pingpong", seed=0)
+for event in ping_pong(200, run_end=False):
+    writer.emit(event)
+if sys.argv[2] == "interrupt":
+    raise KeyboardInterrupt
+"""
+
+
+@pytest.mark.parametrize("how", ["exit", "interrupt"])
+def test_a_script_that_forgets_close_leaves_a_finished_log(tmp_path: Path, how: str) -> None:
+    path = tmp_path / "script.mcap"
+    root = Path(__file__).resolve().parents[2]
+    done = subprocess.run(
+        [sys.executable, "-c", _FORGETFUL, str(path), how],
+        cwd=root,
+        capture_output=True,
+        text=True,
+    )
+    assert "never closed" in done.stderr  # loudly
+    with open_log(path) as log:
+        read = list(log.events())
+        assert log.complete  # summary and footer written
+    assert read[:-1] == ping_pong(200, run_end=False)
+    assert isinstance(read[-1], ev.RunEnd) and read[-1].reason == "interrupted"

@@ -12,32 +12,18 @@ Exit codes: 0 exported, 2 bad input (not a log, an output that would overwrite).
 
 from __future__ import annotations
 
-import json
 import multiprocessing
 import os
-import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 
 import click
 
-from yamabico.errors import YamabicoError
+from yamabico.cli.options import force_option, json_option, quiet_option
+from yamabico.cli.textout import echo_json
 from yamabico.export.perfetto import ExportSummary, Mark, export_perfetto
+from yamabico.outputs import atomic_path, check_output
 from yamabico.trace.reader import open_log
-
-
-def check_output(out: Path, inputs: list[Path], force: bool) -> None:
-    """A one-line error when writing ``out`` would lose data or cannot work."""
-    folder = out.parent if str(out.parent) else Path(".")
-    if not folder.is_dir():
-        raise YamabicoError(f"output folder {folder} does not exist")
-    if out.is_dir():
-        raise YamabicoError(f"output {out} is a folder; give a file name such as {out}/run.pftrace")
-    for src in inputs:
-        if out.exists() and src.exists() and os.path.samefile(out, src):
-            raise YamabicoError(f"output {out} is the input log; choose another name")
-    if out.exists() and not force:
-        raise YamabicoError(f"output {out} exists; pass --force to replace it")
 
 
 def violation_marks(log: str) -> list[Mark]:
@@ -73,18 +59,8 @@ def _write(log: Path, out: Path, *, verify: bool, window_ms: int) -> ExportSumma
 
 
 def _write_with(log: Path, out: Path, marks: Iterator[Mark], window_ms: int) -> ExportSummary:
-    fd, tmp = tempfile.mkstemp(prefix=f".{out.name}.", suffix=".partial", dir=out.parent or ".")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            summary = export_perfetto(log, f, marks=marks, window_ms=window_ms)
-        mask = os.umask(0)
-        os.umask(mask)
-        os.chmod(tmp, 0o666 & ~mask)  # mkstemp makes it private; a trace is a normal file
-        os.replace(tmp, out)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return summary
+    with atomic_path(out) as tmp, tmp.open("wb") as f:
+        return export_perfetto(log, f, marks=marks, window_ms=window_ms)
 
 
 @click.command("export")
@@ -97,7 +73,7 @@ def _write_with(log: Path, out: Path, marks: Iterator[Mark], window_ms: int) -> 
     required=True,
     help="Write a Perfetto trace (open it at ui.perfetto.dev).",
 )
-@click.option("--force", is_flag=True, help="Replace OUT if it exists.")
+@force_option
 @click.option("--no-verify", is_flag=True, help="Do not audit the log (no violation instants).")
 @click.option(
     "--window-ms",
@@ -106,7 +82,8 @@ def _write_with(log: Path, out: Path, marks: Iterator[Mark], window_ms: int) -> 
     show_default=True,
     help="Sliding window of the occupancy counters [ms], as the verifier's.",
 )
-@click.option("--json", "as_json", is_flag=True, help="Print the summary as JSON.")
+@json_option
+@quiet_option
 def export_cmd(
     log: Path,
     perfetto_out: Path,
@@ -114,6 +91,7 @@ def export_cmd(
     no_verify: bool,
     window_ms: int,
     as_json: bool,
+    quiet: bool,
 ) -> None:
     """Export LOG for another viewer: --perfetto OUT.pftrace.
 
@@ -124,7 +102,7 @@ def export_cmd(
     """
     with open_log(log) as reader:  # a one-line error now if LOG is no log
         notes = reader.notes
-    check_output(perfetto_out, [log], force)
+    check_output(perfetto_out, inputs=[log], suffixes=(".pftrace",), force=force, what="--perfetto")
     s = _write(log, perfetto_out, verify=not no_verify, window_ms=window_ms)
     for note in notes:  # (after the events: an error stays the only line)
         click.echo(f"note: {note}", err=True)
@@ -143,7 +121,9 @@ def export_cmd(
             "complete": s.complete,
             "problem": s.problem,
         }
-        click.echo(json.dumps(data, indent=2))
+        echo_json(data)
+        return
+    if quiet:
         return
     status = "complete" if s.complete else f"incomplete ({s.problem})"
     click.echo(
