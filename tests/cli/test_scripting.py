@@ -60,6 +60,7 @@ def commands(log: Path, tmp: Path) -> list[list[str]]:
         ["replay", str(log), "--save", str(tmp / "x.rrd")],
         ["export", str(log), "--perfetto", str(tmp / "x.pftrace"), "--no-verify"],
         ["timing", str(log)],
+        ["explore", "relay", "--max-deviations", "1", "--out", str(tmp / "x")],
     ]
 
 

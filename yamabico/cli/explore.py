@@ -17,6 +17,7 @@ from typing import Any
 
 import click
 
+from yamabico.cli.options import quiet_option
 from yamabico.errors import YamabicoError
 
 EXIT_OK = 0
@@ -96,7 +97,7 @@ def _summary(stats: Any, strategy: str, limits: Any) -> dict[str, Any]:
 @click.option("--keep-going", is_flag=True, help="Do not stop at the first failure.")
 @click.option("--force", is_flag=True, help="Replace an existing counterexample file.")
 @click.option("--json", "as_json", is_flag=True, help="Print the summary as JSON.")
-@click.option("--quiet", is_flag=True, help="Print only the verdict.")
+@quiet_option
 def explore_cmd(
     scenario: str,
     strategy: str,
@@ -166,7 +167,7 @@ def explore_cmd(
     elif not quiet:
         _print(summary)
     if files is not None:
-        if not as_json:
+        if not as_json and not quiet:
             ce = summary["counterexample"]
             click.echo(f"FAILED {', '.join(ce['failed'])}: {ce['detail']}")
             where = "; ".join(
@@ -180,8 +181,6 @@ def explore_cmd(
             for what, command in files.commands():
                 click.echo(f"{what + ':':15} {command}")
         raise click.exceptions.Exit(EXIT_FAILED)
-    if quiet and not as_json:
-        click.echo(f"ok: {summary['runs']} runs, no failure")
     raise click.exceptions.Exit(EXIT_OK)
 
 
