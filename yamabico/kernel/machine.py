@@ -25,6 +25,7 @@ from typing import Any
 
 from yamabico.errors import MachineError
 from yamabico.kernel import calls, transport
+from yamabico.kernel.choice import Chooser, choice_loop
 from yamabico.kernel.costs import CostModel
 from yamabico.kernel.device import DeviceHandler
 from yamabico.kernel.fast import HANDLERS as FAST_HANDLERS
@@ -100,6 +101,7 @@ class Machine:
         self._ended: str | None = None
         self._stop_reason: str | None = None
         self._busy_action: Action = self._busy_done  # one object: the loop tests `is`
+        self.chooser: Chooser | None = None  # asked at each choice point (kernel/choice.py)
 
     # -- configuration (before boot) ---------------------------------------------------
 
@@ -240,6 +242,8 @@ class Machine:
 
     def _loop(self, until_us: int, limit: int) -> str:
         """The event loop: pop the next action, carry it out, settle the dispatcher."""
+        if self.chooser is not None:  # exploration: ask at every tie (kernel/choice.py)
+            return choice_loop(self, until_us, limit, self.chooser)
         if self._fast:
             return fast_loop(self, until_us, limit)
         heap = self._heap
