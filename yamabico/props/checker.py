@@ -43,7 +43,15 @@ class PropsChecker:
         wanted = set(self._by_topic)
         join = bool(wanted & (topics.MESSAGE_KINDS - {"msg_send"}))
         pose = any(t == "/sim/pose" and f in topics.POSE_DERIVED for t, f in fields)
-        self.context = topics.Context(join=join, pose_derived=pose)
+        # Only the fields some predicate reads are built (a message's args only when read).
+        read: dict[str, set[str]] = {}
+        for t, f in fields:
+            read.setdefault(t, set()).add(f)
+        self.context = topics.Context(
+            join=join,
+            pose_derived=pose,
+            fields={t: frozenset(fs) for t, fs in read.items() if t in topics.KERNEL_FIELDS},
+        )
         #: Kernel kinds whose field dicts are built (msg_send too, to join later events).
         self._kinds = {t for t in wanted if t in topics.KERNEL_FIELDS}
         if join:

@@ -23,6 +23,7 @@ from yamabico.props.parser import PropertyError
 Pred = Callable[[dict[str, Any], dict[str, Any] | None], bool]
 
 _MISSING = object()
+_Lazy = topics.Lazy
 
 
 def _get(rec: dict[str, Any] | None, path: tuple[str, ...]) -> Any:
@@ -33,6 +34,8 @@ def _get(rec: dict[str, Any] | None, path: tuple[str, ...]) -> Any:
         value = value.get(part, _MISSING)
         if value is None:
             return _MISSING
+        if type(value) is _Lazy:  # a message's args, decoded when first read
+            value = value.value()
     return value
 
 
@@ -140,7 +143,7 @@ def _value(e: L.Expr, ctx: _Ctx) -> str:
             if why is not None:
                 raise _err(ctx, e.pos, why)
             ctx.own_fields.add(e.path)
-            if len(e.path) == 1:
+            if len(e.path) == 1 and e.path[0] not in topics.LAZY_FIELDS:
                 return f"r.get({e.path[0]!r}, _M)"
             return f"_get(r, {e.path!r})"
         if e.alias != ctx.alias:

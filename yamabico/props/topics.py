@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import difflib
 import math
+import operator
 from typing import Any, Final
 
 import msgspec
@@ -134,6 +135,90 @@ def nearest_wall(px: float, py: float, walls: list[Segment]) -> float:
     return math.sqrt(best)
 
 
+#: Fields a lean record may hold undecoded (a :class:`Lazy`), read through ``_get``.
+LAZY_FIELDS: Final = frozenset({"args"})
+_NAMED: Final = frozenset({"src", "dst", "src_name", "dst_name"})
+_NO_FIELDS: Final[dict[str, Any]] = {}
+Tables = dict[tuple[str, int], frozenset[tuple[str, int]]]
+
+
+def _decode_args(
+    ev: MsgSend, src_name: str, dst_name: str, children: Tables, servers: Tables
+) -> dict[str, Any]:
+    """A message's parameters, decoded by its sender, receiver and key."""
+    if ev.key is None:
+        return {}
+    src, dst = (ev.src_pu, ev.src_pid), (ev.dst_pu, ev.dst_pid)
+    if src in children.get(dst, ()):
+        relation = messages.CHILD
+    elif src in servers.get(dst, ()):
+        relation = messages.SERVER
+    else:
+        relation = messages.OTHER
+    layout = messages.layout(src_name, dst_name, ev.key, relation)
+    if layout is None:
+        return {}
+    try:
+        data = bytes.fromhex(ev.data)
+    except ValueError:
+        data = b""
+    return messages.decode(data, layout, relation == messages.SERVER and src_name == "SONAR")
+
+
+class Lazy:
+    """A message's ``args``, decoded the first time a predicate reads them.
+
+    Most messages a property looks at are told apart by their names and key; decoding
+    every message's parameters cost more than all the rest of its fields. The
+    compiled predicates read fields through ``compiler._get``, which calls
+    :meth:`value`.
+    """
+
+    __slots__ = ("_tables", "_ev", "_value")
+
+    def __init__(
+        self, names: dict[tuple[str, int], str], children: Tables, servers: Tables, ev: MsgSend
+    ) -> None:
+        self._tables = (names, children, servers)
+        self._ev = ev
+        self._value: dict[str, Any] | None = None
+
+    def value(self) -> dict[str, Any]:
+        """The decoded parameters (computed once)."""
+        if self._value is None:
+            names, children, servers = self._tables
+            ev = self._ev
+            src_name = _name(names, ev.src_pu, ev.src_pid)
+            dst_name = _name(names, ev.dst_pu, ev.dst_pid)
+            self._value = _decode_args(ev, src_name, dst_name, children, servers)
+        return self._value
+
+
+def _name(names: dict[tuple[str, int], str], pu: str, pid: int) -> str:
+    return "RCS" if pid == 0 else names.get((pu, pid), str(pid))
+
+
+class _Plan:
+    """How to build one kernel topic's lean field dict: which struct fields to take."""
+
+    def __init__(self, kind: str, want: frozenset[str]) -> None:
+        cls = KINDS[kind]
+        # The keys kernel() gives: asdict's attribute names, "from_" renamed "from".
+        pairs = [
+            (key, f.name)
+            for f in msgspec.structs.fields(cls)
+            if (key := "from" if f.name == "from_" else f.name) in want
+        ]
+        self.names = tuple(k for k, _ in pairs)
+        attrs = [a for _, a in pairs]
+        self.getter = operator.attrgetter(*attrs) if attrs else None
+        self.want = want
+        self.kind_field = "kind" in want
+        has_pid = any(f.name == "pid" for f in msgspec.structs.fields(cls))
+        self.named = has_pid and bool(want & {"name", "process"})
+        self.message = kind in MESSAGE_KINDS
+
+
 class Context:
     """Turns trace records into the field dicts properties read; remembers what it must.
 
@@ -144,8 +229,22 @@ class Context:
     that needs the walls.
     """
 
-    def __init__(self, *, join: bool, pose_derived: bool) -> None:
+    def __init__(
+        self,
+        *,
+        join: bool,
+        pose_derived: bool,
+        fields: dict[str, frozenset[str]] | None = None,
+    ) -> None:
         self.join = join
+        #: Per kernel topic, the top-level fields some property reads; None: all of them.
+        self.fields = fields
+        self._plans: dict[str, _Plan] = {}
+        # A message's fields are stored at its msg_send for its later events: the
+        # fields any message topic reads.
+        self._message_want = frozenset(
+            f for k in MESSAGE_KINDS for f in (fields or {}).get(k, ()) if f in _MSG_DERIVED
+        )
         self.pose_derived = pose_derived
         self.names: dict[tuple[str, int], str] = {}
         self.children: dict[tuple[str, int], frozenset[tuple[str, int]]] = {}
@@ -159,9 +258,11 @@ class Context:
     def note_proc(self, ev: Proc) -> None:
         """Learn a process's name, children and servers."""
         addr = (ev.pu, ev.pid)
-        self.names[addr] = ev.name
-        self.children[addr] = frozenset((a[0], a[1]) for a in ev.children)
-        self.servers[addr] = frozenset((a[0], a[1]) for a in ev.servers)
+        # New tables, not changed ones: a message's undecoded arguments (Lazy) keep the
+        # tables of its time.
+        self.names = {**self.names, addr: ev.name}
+        self.children = {**self.children, addr: frozenset((a[0], a[1]) for a in ev.children)}
+        self.servers = {**self.servers, addr: frozenset((a[0], a[1]) for a in ev.servers)}
 
     def name(self, pu: str, pid: int) -> str:
         """A process's name; ``RCS`` for pid 0, the pid as text when unknown."""
@@ -171,24 +272,8 @@ class Context:
 
     def message_fields(self, ev: MsgSend) -> dict[str, Any]:
         """The readable fields of a message: names, and its parameters decoded."""
-        src, dst = (ev.src_pu, ev.src_pid), (ev.dst_pu, ev.dst_pid)
-        src_name, dst_name = self.name(*src), self.name(*dst)
-        args: dict[str, Any] = {}
-        if ev.key is not None:
-            if src in self.children.get(dst, ()):
-                relation = messages.CHILD
-            elif src in self.servers.get(dst, ()):
-                relation = messages.SERVER
-            else:
-                relation = messages.OTHER
-            layout = messages.layout(src_name, dst_name, ev.key, relation)
-            if layout is not None:
-                try:
-                    data = bytes.fromhex(ev.data)
-                except ValueError:
-                    data = b""
-                report = relation == messages.SERVER and src_name == "SONAR"
-                args = messages.decode(data, layout, report)
+        src_name = self.name(ev.src_pu, ev.src_pid)
+        dst_name = self.name(ev.dst_pu, ev.dst_pid)
         return {
             "src": f"{ev.src_pu}/{src_name}",
             "dst": f"{ev.dst_pu}/{dst_name}",
@@ -197,13 +282,41 @@ class Context:
             "key": ev.key,
             "len": ev.len,
             "data": ev.data,
-            "args": args,
+            "args": _decode_args(ev, src_name, dst_name, self.children, self.servers),
         }
 
+    def _lean_message(self, ev: MsgSend, want: frozenset[str]) -> dict[str, Any]:
+        """:meth:`message_fields`, only the ones in ``want``; ``args`` decoded when read."""
+        out: dict[str, Any] = {}
+        if want & _NAMED:
+            src_name = self.name(ev.src_pu, ev.src_pid)
+            dst_name = self.name(ev.dst_pu, ev.dst_pid)
+            if "src" in want:
+                out["src"] = f"{ev.src_pu}/{src_name}"
+            if "dst" in want:
+                out["dst"] = f"{ev.dst_pu}/{dst_name}"
+            if "src_name" in want:
+                out["src_name"] = src_name
+            if "dst_name" in want:
+                out["dst_name"] = dst_name
+        if "key" in want:
+            out["key"] = ev.key
+        if "len" in want:
+            out["len"] = ev.len
+        if "data" in want:
+            out["data"] = ev.data
+        if "args" in want:
+            # The tables as they are now: note_proc replaces them rather than changing
+            # them, so a later proc event cannot change what this message decodes to.
+            out["args"] = Lazy(self.names, self.children, self.servers, ev)
+        return out
+
     def kernel(self, ev: Event) -> dict[str, Any]:
-        """The fields of a kernel event."""
-        rec: dict[str, Any] = msgspec.structs.asdict(ev)
+        """The fields of a kernel event (only those in :attr:`fields`, when it is set)."""
         kind = ev.__struct_config__.tag
+        if self.fields is not None:
+            return self._lean_kernel(ev, kind)
+        rec: dict[str, Any] = msgspec.structs.asdict(ev)
         rec["kind"] = kind
         if "from_" in rec:
             rec["from"] = rec.pop("from_")
@@ -223,6 +336,45 @@ class Context:
                     self.messages.pop(rec["msg"], None)
             rec.update(fields)
         return rec
+
+    def _lean_kernel(self, ev: Event, kind: str) -> dict[str, Any]:
+        """:meth:`kernel` for the fields some property reads: the same values."""
+        plan = self._plans.get(kind)
+        if plan is None:
+            plan = self._plans[kind] = _Plan(kind, self._want(kind))
+        rec: dict[str, Any]
+        if plan.getter is None:
+            rec = {}
+        elif len(plan.names) == 1:
+            rec = {plan.names[0]: plan.getter(ev)}
+        else:
+            rec = dict(zip(plan.names, plan.getter(ev), strict=True))
+        if plan.kind_field:
+            rec["kind"] = kind
+        if plan.named:
+            pid = getattr(ev, "pid", None)
+            if pid is not None:
+                name = self.name(ev.pu, pid)
+                if "name" in plan.want:
+                    rec["name"] = ev.name if kind == "proc" else name  # type: ignore[attr-defined]
+                if "process" in plan.want:
+                    rec["process"] = f"{ev.pu}/{name}"
+        if plan.message:
+            if isinstance(ev, MsgSend):
+                fields = self._lean_message(ev, self._message_want)
+                if self.join:
+                    self.messages[ev.msg] = fields
+            else:
+                msg = ev.msg  # type: ignore[attr-defined]
+                fields = self.messages.get(msg, _NO_FIELDS)
+                if kind == "msg_receive":
+                    self.messages.pop(msg, None)
+            rec.update(fields)
+        return rec
+
+    def _want(self, kind: str) -> frozenset[str]:
+        assert self.fields is not None
+        return self.fields.get(kind, frozenset())
 
     def sample(self, topic: str, t_us: int, obj: Any) -> dict[str, Any]:
         """The fields of a ``/sim/*`` sample."""
