@@ -10,9 +10,12 @@ event, with ``on_violation`` to stop the run) and the fuzzer's in-memory audit.
 
 from __future__ import annotations
 
+import operator
 from collections import deque
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from typing import Any
+
+import msgspec
 
 from yamabico.props import language as L
 from yamabico.props import topics
@@ -22,6 +25,18 @@ from yamabico.props.report import Point, Report, Witness
 from yamabico.trace.events import EVENT_TYPES, Event
 
 _TAGS: dict[type, str] = {cls: cls.__struct_config__.tag for cls in EVENT_TYPES}  # type: ignore[misc]
+
+
+def _pid_of(cls: type) -> Callable[[Any], int | None]:
+    """A witness's pid of an event: its ``pid``, else its ``src_pid``, else None."""
+    names = {f.name for f in msgspec.structs.fields(cls)}
+    for attr in ("pid", "src_pid"):
+        if attr in names:
+            return operator.attrgetter(attr)
+    return lambda ev: None
+
+
+_PID: dict[type, Callable[[Any], int | None]] = {cls: _pid_of(cls) for cls in EVENT_TYPES}
 
 
 class PropsChecker:
@@ -75,8 +90,37 @@ class PropsChecker:
     # -- feeding -----------------------------------------------------------
 
     def feed(self, records: Iterable[Event | tuple[str, int, Any]]) -> None:
-        """Take kernel events and ``(topic, t_us, obj)`` samples, in log order."""
-        deque(self.tee(records), maxlen=0)
+        """Take kernel events and ``(topic, t_us, obj)`` samples, in log order.
+
+        :meth:`tee`'s loop without passing the events on: this loop is where a log's
+        million events go by, and a generator's switch per event is a tenth of it.
+        """
+        wanted = self._wanted_types
+        event, sample = self.event, self.sample
+        skipped = 0
+        last: Event | None = None
+        for r in records:
+            cls = type(r)
+            if cls is tuple:
+                if last is not None:
+                    self.context.last_seq = last.seq
+                    last = None
+                sample(*r)  # type: ignore[misc]
+            elif cls in wanted:
+                event(r)  # type: ignore[arg-type]
+                last = None
+            else:
+                nd = self._next_deadline
+                if (nd is not None and r.t > nd) or not self._started:  # type: ignore[union-attr]
+                    event(r)  # type: ignore[arg-type]
+                    last = None
+                else:
+                    skipped += 1
+                    last = r  # type: ignore[assignment]
+        self.events += skipped
+        if last is not None:
+            self.context.last_seq = last.seq
+            self._last_t = max(self._last_t, last.t)
 
     def tee(self, records: Iterable[Event | tuple[str, int, Any]]) -> Iterator[Event]:
         """Check ``records`` and pass their kernel events on (to the verifier, in one read).
@@ -142,20 +186,19 @@ class PropsChecker:
     def event(self, ev: Event) -> None:
         """One kernel event."""
         self.events += 1
-        kind = _TAGS[type(ev)]
+        cls = type(ev)
+        kind = _TAGS[cls]
         ctx = self.context
         if kind == "proc":
             ctx.note_proc(ev)  # type: ignore[arg-type]
         elif kind == "run_end":
             self.t_end = ev.t_end  # type: ignore[union-attr]
         t = ev.t
-        ctx.last_seq = ev.seq
+        seq = ev.seq
+        ctx.last_seq = seq
         wanted = kind in self._kinds
         if wanted or not self._started:
-            pid = getattr(ev, "pid", None)
-            if pid is None:
-                pid = getattr(ev, "src_pid", None)
-            pt = Point(ev.seq, t, ev.pu, pid)
+            pt = Point(seq, t, ev.pu, _PID[cls](ev))
             if not self._started:
                 self._start(pt)
         nd = self._next_deadline

@@ -15,9 +15,14 @@ from typing import Any, Final
 MAX_STORED: Final = 100
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(slots=True, unsafe_hash=True)
 class Point:
-    """Where an event is in the log: its ``seq``, time [us], PU and pid (None: no process)."""
+    """Where an event is in the log: its ``seq``, time [us], PU and pid (None: no process).
+
+    Treat it as immutable (it is hashed). It is not a frozen dataclass because one is
+    made for every event a property reads, and a frozen one takes three times as long
+    to make (1.5 us against 0.4 us: a fifth of checking the WALW properties).
+    """
 
     seq: int
     t: int
