@@ -207,7 +207,7 @@ class PropsChecker:
         self._last_t = t
         if not wanted:
             return
-        rec = ctx.kernel(ev)
+        rec = ctx.lean(ev, kind)
         self._seen.add(kind)
         index = self._index.get(kind)
         if index is not None:
@@ -249,6 +249,10 @@ class PropsChecker:
         return Report(results, self.events, whole, problem)
 
 
+#: Value tuples an index remembers its answer for; beyond, it works each one out.
+_CACHE_MAX = 4096
+
+
 class _Index:
     """Which monitors of one topic an event can concern, by the values it has.
 
@@ -272,9 +276,25 @@ class _Index:
                 if key[0] not in fields:
                     fields.append(key[0])
         self.fields = tuple(fields)
+        #: The answer per tuple of the fields' values (process names, commands: few).
+        self._cache: dict[Any, list[Monitor]] = {}
 
     def select(self, rec: dict[str, Any]) -> list[Monitor]:
         """The monitors to show ``rec``."""
+        if not self.fields:
+            return self.always
+        try:
+            values = tuple(map(rec.get, self.fields))
+            found = self._cache.get(values)
+        except TypeError:  # a value that cannot be hashed (a list): no string, not cached
+            return self._select(rec)
+        if found is None:
+            found = self._select(rec)
+            if len(self._cache) < _CACHE_MAX:
+                self._cache[values] = found
+        return found
+
+    def _select(self, rec: dict[str, Any]) -> list[Monitor]:
         found: list[Monitor] = []
         for f in self.fields:
             value = rec.get(f)

@@ -315,7 +315,7 @@ class Context:
         """The fields of a kernel event (only those in :attr:`fields`, when it is set)."""
         kind = ev.__struct_config__.tag
         if self.fields is not None:
-            return self._lean_kernel(ev, kind)
+            return self.lean(ev, kind)
         rec: dict[str, Any] = msgspec.structs.asdict(ev)
         rec["kind"] = kind
         if "from_" in rec:
@@ -337,8 +337,11 @@ class Context:
             rec.update(fields)
         return rec
 
-    def _lean_kernel(self, ev: Event, kind: str) -> dict[str, Any]:
-        """:meth:`kernel` for the fields some property reads: the same values."""
+    def lean(self, ev: Event, kind: str) -> dict[str, Any]:
+        """:meth:`kernel` of an event of topic ``kind``, the fields in :attr:`fields` only
+        (all of them when it is None): the same values."""
+        if self.fields is None:
+            return self.kernel(ev)
         plan = self._plans.get(kind)
         if plan is None:
             plan = self._plans[kind] = _Plan(kind, self._want(kind))
