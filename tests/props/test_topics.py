@@ -5,9 +5,10 @@ from __future__ import annotations
 
 import msgspec
 
-from yamabico.props import topics
+from yamabico.props import check, topics
+from yamabico.props.compiler import _get
 from yamabico.sim.channels import SCHEMAS
-from yamabico.trace.events import MsgSend, Proc
+from yamabico.trace.events import MsgReceive, MsgSend, Proc, RunEnd
 
 
 def test_sim_fields_are_the_channels_fields_and_the_derived_ones() -> None:
@@ -87,3 +88,75 @@ def test_clearance_is_the_distance_to_the_nearest_wall_less_the_radius() -> None
     assert rec["in_exit"] is True
     rec = ctx.sample("/sim/pose", 7, {"t": 7, "x": -3.0, "y": 4.0, "theta": 0.0})
     assert abs(rec["wall_distance"] - 10**0.5) < 1e-12  # to the end point (0, 3)
+
+
+def _lean(fields: dict[str, frozenset[str]]) -> topics.Context:
+    full = _ctx()
+    ctx = topics.Context(join=True, pose_derived=True, fields=fields)
+    ctx.names, ctx.children, ctx.servers = full.names, full.children, full.servers
+    return ctx
+
+
+def test_lean_records_hold_the_read_fields_with_the_full_records_values() -> None:
+    send = _send(("brain", 1), ("leg", 1), bytes.fromhex("02002c0032001e00"))
+    receive = MsgReceive(seq=2, t=5, pu="leg", msg=7, pid=1)
+    full, lean = _ctx(), _lean(
+        {
+            "msg_send": frozenset({"dst_name", "args", "t"}),
+            "msg_receive": frozenset({"src", "key", "pid", "process"}),
+        }
+    )
+    for ev, want in [(send, {"dst_name", "args", "t"}), (receive, {"src", "key", "pid"})]:
+        expected = full.kernel(ev)
+        got = lean.kernel(ev)
+        # What a predicate reads (compiler._get decodes a message's args when read).
+        assert {f: _get(got, (f,)) for f in want} == {f: expected[f] for f in want}
+        assert set(got) <= set(expected)
+    assert _get(lean.kernel(send), ("args", "d")) == 44
+    # Fields no property reads are not built.
+    assert "src_name" not in lean.kernel(send) and "data" not in lean.kernel(send)
+
+
+def test_a_message_decodes_by_the_processes_of_its_time() -> None:
+    # LEG's reply <1 k> to WALW, its client: decoded as a reply. A later proc event that
+    # drops LEG from WALW's servers must not change what the sent message reads.
+    ctx = _lean({"msg_send": frozenset({"args"})})
+    rec = ctx.kernel(_send(("leg", 1), ("brain", 1), bytes.fromhex("0102")))
+    ctx.note_proc(
+        Proc(seq=3, t=1, pu="brain", pid=1, name="WALW", priority=1, program="x",
+             children=[], servers=[])  # fmt: skip
+    )
+    assert _get(rec, ("args",)) == {"k": 2}
+    again = ctx.kernel(_send(("leg", 1), ("brain", 1), bytes.fromhex("0102")))
+    assert _get(again, ("args",)) != {"k": 2}  # now LEG is no server: another layout
+
+
+def test_a_property_reading_a_derived_field_sees_it() -> None:
+    events = [
+        *(ev for ev in _procs()),
+        _send(("brain", 1), ("leg", 1), bytes.fromhex("02002c0032001e00")),
+        RunEnd(seq=2, t=10, pu="brain", t_end=10, reason="duration"),
+    ]
+    hit = check(events, 'globally: no msg_send {dst_name = "LEG" and args.d = 44}')
+    assert hit.result(hit.results[0].id).count == 1
+    miss = check(events, 'globally: no msg_send {dst_name = "LEG" and args.d = 45}')
+    assert miss.ok
+    # And through an alias, on a later event of the message (the join).
+    receive = MsgReceive(seq=2, t=5, pu="leg", msg=7, pid=1)
+    text = (
+        'globally: msg_send as S {dst_name = "LEG"} causes '
+        "msg_receive {args.d = @S.args.d and src = @S.src} within 5 us"
+    )
+    assert check([*events[:-1], receive, events[-1]], text).ok
+    late = check([*events[:-1], events[-1]], text)
+    assert late.results[0].count == 1
+
+
+def _procs() -> list[Proc]:
+    walw = ("brain", 1)
+    return [
+        Proc(seq=0, t=0, pu=pu, pid=pid, name=name, priority=1, program="x",
+             children=[("brain", 2)] if (pu, pid) == walw else [],
+             servers=[("leg", 1)] if (pu, pid) == walw else [])  # fmt: skip
+        for pu, pid, name in [("brain", 1, "WALW"), ("brain", 2, "FLW"), ("leg", 1, "LEG")]
+    ]

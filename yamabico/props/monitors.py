@@ -96,6 +96,8 @@ class Monitor:
             m.topic for ms in (self.activator, self.terminator, self.binder, self.other) for m in ms
         )
         self.pattern_topics = frozenset(m.topic for m in (*self.binder, *self.other))
+        self.other_topics = frozenset(m.topic for m in self.other)
+        self.scope_kind = prop.scope.kind
         self.first_text = pat.first.text
         self.second_text = pat.second.text if pat.second is not None else ""
         self.opened = False  # the scope was ever open
@@ -117,7 +119,7 @@ class Monitor:
         if self.open:
             if self.terminator and _matches(self.terminator, topic, rec, None):
                 self._close(pt)
-                if self.prop.scope.kind == L.AFTER_UNTIL and _matches(
+                if self.scope_kind == L.AFTER_UNTIL and _matches(
                     self.activator, topic, rec, None
                 ):
                     self._open(pt)
@@ -126,7 +128,7 @@ class Monitor:
                 self._event(topic, rec, pt)
         elif (
             self.activator
-            and (self.prop.scope.kind == L.AFTER_UNTIL or not self.opened)
+            and (self.scope_kind == L.AFTER_UNTIL or not self.opened)
             and _matches(self.activator, topic, rec, None)
         ):
             self._open(pt)
@@ -205,7 +207,7 @@ class Monitor:
                         bound=(("first", times[0]),),
                     )
         elif kind == L.RESPONSE:
-            if self.pending and any(m.topic == topic for m in self.other):
+            if self.pending and topic in self.other_topics:
                 if self.uses_bound:
                     self.pending = deque(
                         p for p in self.pending if not _matches(self.other, topic, rec, p[2])
@@ -220,7 +222,7 @@ class Monitor:
                 if self.next_deadline is None and deadline is not None:
                     self.next_deadline = deadline
         elif kind == L.PREVENTION:  # A (binder) forbids B (other, may read @A)
-            if any(m.topic == topic for m in self.other):
+            if topic in self.other_topics:
                 hit = self._earlier(pt, lambda a_rec, _t: _matches(self.other, topic, rec, a_rec))
                 if hit is not None:
                     self._violate(
