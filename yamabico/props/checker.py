@@ -76,6 +76,7 @@ class PropsChecker:
         self._wanted_types = frozenset(
             cls for cls, kind in _TAGS.items() if kind in self._kinds | {"proc", "run_end"}
         )
+        self._passing_types = frozenset(set(_TAGS) - self._wanted_types)
         #: ``/sim/*`` channels to read from a log (``/sim/world`` for the walls).
         self.sim_topics = frozenset(
             {t for t in wanted if t in topics.SIM_FIELDS} | ({"/sim/world"} if pose else set())
@@ -95,28 +96,29 @@ class PropsChecker:
         :meth:`tee`'s loop without passing the events on: this loop is where a log's
         million events go by, and a generator's switch per event is a tenth of it.
         """
-        wanted = self._wanted_types
+        passing = self._passing_types
         event, sample = self.event, self.sample
         skipped = 0
         last: Event | None = None
+        # Before the first record every one is handled (it starts the monitors): -1.
+        nd = self._next_deadline if self._started else -1
         for r in records:
             cls = type(r)
-            if cls is tuple:
-                if last is not None:
-                    self.context.last_seq = last.seq
-                    last = None
-                sample(*r)  # type: ignore[misc]
-            elif cls in wanted:
-                event(r)  # type: ignore[arg-type]
-                last = None
-            else:
-                nd = self._next_deadline
-                if (nd is not None and r.t > nd) or not self._started:  # type: ignore[union-attr]
-                    event(r)  # type: ignore[arg-type]
-                    last = None
-                else:
+            if cls in passing:  # no property reads it: only the clock, if a deadline is due
+                if nd is None or r.t <= nd:  # type: ignore[union-attr]
                     skipped += 1
                     last = r  # type: ignore[assignment]
+                    continue
+            elif cls is tuple:
+                if last is not None:
+                    self.context.last_seq = last.seq
+                sample(*r)  # type: ignore[misc]
+                last = None
+                nd = self._next_deadline
+                continue
+            event(r)  # type: ignore[arg-type]
+            last = None
+            nd = self._next_deadline
         self.events += skipped
         if last is not None:
             self.context.last_seq = last.seq
