@@ -198,22 +198,21 @@ class PropsChecker:
         t = ev.t
         seq = ev.seq
         ctx.last_seq = seq
-        wanted = kind in self._kinds
-        if wanted or not self._started:
-            pt = Point(seq, t, ev.pu, _PID[cls](ev))
-            if not self._started:
-                self._start(pt)
+        if not self._started:
+            self._start(Point(seq, t, ev.pu, _PID[cls](ev)))
         nd = self._next_deadline
         if nd is not None and t > nd:
             self._expire(t)
         self._last_t = t
-        if not wanted:
+        if kind not in self._kinds:
             return
         rec = ctx.lean(ev, kind)
         self._seen.add(kind)
         index = self._index.get(kind)
         if index is not None:
-            self._dispatch(index.select(rec), kind, rec, pt)
+            ms = index.select(rec)
+            if ms:  # most messages concern no monitor: no point to make
+                self._dispatch(ms, kind, rec, Point(seq, t, ev.pu, _PID[cls](ev)))
 
     def sample(self, topic: str, t_us: int, obj: Any) -> None:
         """One ``/sim/*`` sample recorded at ``t_us``."""

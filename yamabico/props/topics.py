@@ -289,8 +289,15 @@ class Context:
         """:meth:`message_fields`, only the ones in ``want``; ``args`` decoded when read."""
         out: dict[str, Any] = {}
         if want & _NAMED:
-            src_name = self.name(ev.src_pu, ev.src_pid)
-            dst_name = self.name(ev.dst_pu, ev.dst_pid)
+            names = self.names
+            pid = ev.src_pid
+            src_name = "RCS" if pid == 0 else names.get((ev.src_pu, pid))
+            if src_name is None:
+                src_name = str(pid)
+            pid = ev.dst_pid
+            dst_name = "RCS" if pid == 0 else names.get((ev.dst_pu, pid))
+            if dst_name is None:
+                dst_name = str(pid)
             if "src" in want:
                 out["src"] = f"{ev.src_pu}/{src_name}"
             if "dst" in want:
