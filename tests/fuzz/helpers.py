@@ -102,7 +102,13 @@ def _plant_buffer_ids_recycled(monkeypatch: pytest.MonkeyPatch) -> None:
 
 
 def plant(monkeypatch: pytest.MonkeyPatch, bug: str) -> None:
-    """Plant one kernel bug by name."""
+    """Plant one kernel bug by name, in the general handlers.
+
+    The fast path inlines what these bugs patch, so machines run on the general
+    path here; that both paths give the same events is the differential test's
+    business (tests/kernel/test_fast_path.py).
+    """
+    monkeypatch.setattr(Machine, "FAST_DEFAULT", False)
     if bug == "buffer-not-freed":
         monkeypatch.setitem(calls.HANDLERS, Wait, _wait_without_free)
     elif bug == "send-to-self-accepted":
@@ -158,6 +164,7 @@ def _top_ready_newest_first(self: ProcessingUnit) -> Any:
 
 def plant_fifo_reversed(monkeypatch: pytest.MonkeyPatch) -> None:
     """A bug no invariant sees: equal priorities run newest first (the model sees it)."""
+    monkeypatch.setattr(Machine, "FAST_DEFAULT", False)
     monkeypatch.setattr(ProcessingUnit, "push_ready", _push_ready_newest_first)
     monkeypatch.setattr(ProcessingUnit, "top_ready", _top_ready_newest_first)
 

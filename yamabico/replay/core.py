@@ -22,7 +22,7 @@ import functools
 import os
 import uuid
 from collections.abc import Callable, Iterable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from itertools import chain
 from typing import TYPE_CHECKING, Final
 
@@ -59,6 +59,7 @@ class ReplayResult:
     nodes: int
     edges: int
     properties: PropsReport | None = None  # the user properties', if any were checked
+    notes: list[str] = field(default_factory=list)  # what the log's reader worked around
 
 
 def recording_id(name: str, seed: str | int | None) -> str:
@@ -234,7 +235,7 @@ def replay_log(
             from yamabico.props import check as check_props
 
             props_from = functools.partial(check_props, path, every)
-        return replay_events(
+        result = replay_events(
             log.events,
             (),
             target,
@@ -249,6 +250,8 @@ def replay_log(
             props_from=props_from,
             timing=timing,
         )
+        result.notes = list(log.notes)
+        return result
     finally:
         if background is not None:
             background.close()
