@@ -3,12 +3,14 @@ parameters decode as docs/programs.md writes them, clearance is the exact distan
 
 from __future__ import annotations
 
+from typing import cast
+
 import msgspec
 
 from yamabico.props import check, topics
 from yamabico.props.compiler import _get
 from yamabico.sim.channels import SCHEMAS
-from yamabico.trace.events import MsgReceive, MsgSend, Proc, RunEnd
+from yamabico.trace.events import Event, MsgReceive, MsgSend, Proc, RunEnd
 
 
 def test_sim_fields_are_the_channels_fields_and_the_derived_ones() -> None:
@@ -99,12 +101,15 @@ def _lean(fields: dict[str, frozenset[str]]) -> topics.Context:
 
 def test_lean_records_hold_the_read_fields_with_the_full_records_values() -> None:
     send = _send(("brain", 1), ("leg", 1), bytes.fromhex("02002c0032001e00"))
-    receive = MsgReceive(seq=2, t=5, pu="leg", msg=7, pid=1)
-    full, lean = _ctx(), _lean(
-        {
-            "msg_send": frozenset({"dst_name", "args", "t"}),
-            "msg_receive": frozenset({"src", "key", "pid", "process"}),
-        }
+    receive: Event = cast(Event, MsgReceive(seq=2, t=5, pu="leg", msg=7, pid=1))
+    full, lean = (
+        _ctx(),
+        _lean(
+            {
+                "msg_send": frozenset({"dst_name", "args", "t"}),
+                "msg_receive": frozenset({"src", "key", "pid", "process"}),
+            }
+        ),
     )
     for ev, want in [(send, {"dst_name", "args", "t"}), (receive, {"src", "key", "pid"})]:
         expected = full.kernel(ev)
@@ -123,8 +128,17 @@ def test_a_message_decodes_by_the_processes_of_its_time() -> None:
     ctx = _lean({"msg_send": frozenset({"args"})})
     rec = ctx.kernel(_send(("leg", 1), ("brain", 1), bytes.fromhex("0102")))
     ctx.note_proc(
-        Proc(seq=3, t=1, pu="brain", pid=1, name="WALW", priority=1, program="x",
-             children=[], servers=[])  # fmt: skip
+        Proc(
+            seq=3,
+            t=1,
+            pu="brain",
+            pid=1,
+            name="WALW",
+            priority=1,
+            program="x",
+            children=[],
+            servers=[],
+        )
     )
     assert _get(rec, ("args",)) == {"k": 2}
     again = ctx.kernel(_send(("leg", 1), ("brain", 1), bytes.fromhex("0102")))
@@ -132,17 +146,17 @@ def test_a_message_decodes_by_the_processes_of_its_time() -> None:
 
 
 def test_a_property_reading_a_derived_field_sees_it() -> None:
-    events = [
-        *(ev for ev in _procs()),
+    events: list[Event] = [
+        *_procs(),
         _send(("brain", 1), ("leg", 1), bytes.fromhex("02002c0032001e00")),
-        RunEnd(seq=2, t=10, pu="brain", t_end=10, reason="duration"),
+        cast(Event, RunEnd(seq=2, t=10, pu="brain", t_end=10, reason="duration")),
     ]
     hit = check(events, 'globally: no msg_send {dst_name = "LEG" and args.d = 44}')
     assert hit.result(hit.results[0].id).count == 1
     miss = check(events, 'globally: no msg_send {dst_name = "LEG" and args.d = 45}')
     assert miss.ok
     # And through an alias, on a later event of the message (the join).
-    receive = MsgReceive(seq=2, t=5, pu="leg", msg=7, pid=1)
+    receive: Event = cast(Event, MsgReceive(seq=2, t=5, pu="leg", msg=7, pid=1))
     text = (
         'globally: msg_send as S {dst_name = "LEG"} causes '
         "msg_receive {args.d = @S.args.d and src = @S.src} within 5 us"
@@ -152,11 +166,22 @@ def test_a_property_reading_a_derived_field_sees_it() -> None:
     assert late.results[0].count == 1
 
 
-def _procs() -> list[Proc]:
+def _procs() -> list[Event]:
     walw = ("brain", 1)
     return [
-        Proc(seq=0, t=0, pu=pu, pid=pid, name=name, priority=1, program="x",
-             children=[("brain", 2)] if (pu, pid) == walw else [],
-             servers=[("leg", 1)] if (pu, pid) == walw else [])  # fmt: skip
+        cast(
+            Event,
+            Proc(
+                seq=0,
+                t=0,
+                pu=pu,
+                pid=pid,
+                name=name,
+                priority=1,
+                program="x",
+                children=[("brain", 2)] if (pu, pid) == walw else [],
+                servers=[("leg", 1)] if (pu, pid) == walw else [],
+            ),
+        )
         for pu, pid, name in [("brain", 1, "WALW"), ("brain", 2, "FLW"), ("leg", 1, "LEG")]
     ]

@@ -11,7 +11,6 @@ event, with ``on_violation`` to stop the run) and the fuzzer's in-memory audit.
 from __future__ import annotations
 
 import operator
-from collections import deque
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from typing import Any
 

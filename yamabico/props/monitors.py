@@ -119,9 +119,7 @@ class Monitor:
         if self.open:
             if self.terminator and _matches(self.terminator, topic, rec, None):
                 self._close(pt)
-                if self.scope_kind == L.AFTER_UNTIL and _matches(
-                    self.activator, topic, rec, None
-                ):
+                if self.scope_kind == L.AFTER_UNTIL and _matches(self.activator, topic, rec, None):
                     self._open(pt)
                 return
             if topic in self.pattern_topics:

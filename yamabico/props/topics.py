@@ -174,7 +174,7 @@ class Lazy:
     :meth:`value`.
     """
 
-    __slots__ = ("_tables", "_ev", "_value")
+    __slots__ = ("_ev", "_tables", "_value")
 
     def __init__(
         self, names: dict[tuple[str, int], str], children: Tables, servers: Tables, ev: MsgSend
@@ -320,7 +320,7 @@ class Context:
 
     def kernel(self, ev: Event) -> dict[str, Any]:
         """The fields of a kernel event (only those in :attr:`fields`, when it is set)."""
-        kind = ev.__struct_config__.tag
+        kind: str = ev.__struct_config__.tag  # type: ignore[assignment]
         if self.fields is not None:
             return self.lean(ev, kind)
         rec: dict[str, Any] = msgspec.structs.asdict(ev)
@@ -366,7 +366,7 @@ class Context:
             if pid is not None:
                 name = self.name(ev.pu, pid)
                 if "name" in plan.want:
-                    rec["name"] = ev.name if kind == "proc" else name  # type: ignore[attr-defined]
+                    rec["name"] = ev.name if isinstance(ev, Proc) else name
                 if "process" in plan.want:
                     rec["process"] = f"{ev.pu}/{name}"
         if plan.message:
@@ -375,7 +375,7 @@ class Context:
                 if self.join:
                     self.messages[ev.msg] = fields
             else:
-                msg = ev.msg  # type: ignore[attr-defined]
+                msg: int = ev.msg  # type: ignore[union-attr,assignment]
                 fields = self.messages.get(msg, _NO_FIELDS)
                 if kind == "msg_receive":
                     self.messages.pop(msg, None)
