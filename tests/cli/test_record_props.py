@@ -53,13 +53,14 @@ def test_stop_on_violation_ends_the_run_with_reason_property(
     f = tmp_path / "strict.props"
     f.write_text(STRICT)
     out = tmp_path / "run.mcap"
-    args = ["record", "l-corner", "--quiet", "-o", str(out), "--props", str(f)]
+    # (no --quiet: -q prints nothing, and these lines are what is checked)
+    args = ["record", "l-corner", "-o", str(out), "--props", str(f)]
     code, text, _ = run([*args, "--stop-on-violation"], capsys)
     assert code == 1 and "run_end    property at" in text and "FAIL     never-turns" in text
     with open_log(out) as log:
         events = list(log.events())
     assert events[-1].reason == "property"  # type: ignore[union-attr]
-    code, text, _ = run(["record", "l-corner", "--quiet", "-o", str(tmp_path / "w.mcap"),
+    code, text, _ = run(["record", "l-corner", "-o", str(tmp_path / "w.mcap"),
                          "--props", str(WALW_PROPS)], capsys)  # fmt: skip
     assert code == 0 and "properties 11 of 11 hold" in text
 

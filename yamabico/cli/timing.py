@@ -7,8 +7,7 @@ that is not a readable yamabico log or a ``[timing]`` table that cannot be used.
 
 from __future__ import annotations
 
-import json
-import sys
+import functools
 from pathlib import Path
 
 import click
@@ -16,6 +15,8 @@ from rich.console import Console
 from rich.markup import escape
 from rich.table import Table
 
+from yamabico.cli.options import quiet_option
+from yamabico.cli.textout import echo_json, show_with
 from yamabico.timing import ChainSpec, TimingReport, timing_log
 from yamabico.timing.report import MISSED, OBSERVED_NOTE, OK, VIOLATION
 
@@ -136,9 +137,15 @@ def render(report: TimingReport, console: Console) -> None:
     metavar="A,B,C",
     help="Also time this message flow end to end (process names; repeatable).",
 )
+@quiet_option
 @click.pass_context
 def timing_cmd(
-    ctx: click.Context, log: Path, as_json: bool, scenario: Path | None, chains: tuple[str, ...]
+    ctx: click.Context,
+    log: Path,
+    as_json: bool,
+    scenario: Path | None,
+    chains: tuple[str, ...],
+    quiet: bool,
 ) -> None:
     """Observed response times of LOG beside the bounds of a response-time analysis.
 
@@ -170,10 +177,9 @@ def timing_cmd(
         text = load_file(scenario).text
     report = timing_log(log, scenario_text=text, scenario_source=str(scenario), chains=extra)
     if as_json:
-        click.echo(json.dumps(report.to_json_obj()))
-    else:
-        render(report, Console(highlight=False))
-    sys.stdout.flush()
+        echo_json(report.to_json_obj())
+    elif not quiet:
+        show_with(functools.partial(render, report))
     if not report.ok:
         ctx.exit(1)
 

@@ -1,17 +1,21 @@
 """``yamabico verify LOG...`` audits logs against the paper's rules; ``yamabico graph``
 writes a log's process/message graph.
 
-Exit codes: 0 every invariant holds, 1 some invariant failed (an incomplete log
-fails ``log-complete``), 2 a file that is not a readable yamabico log, an
-unknown invariant id or a bad output path.
+``verify`` audits every readable log of the batch; an unreadable one (not a
+yamabico log, missing) is an entry of its own, with its error, in the table, the
+JSON and the JUnit report. Exit codes: 2 when any log was unreadable (or an
+unknown invariant id, a bad output path), else 1 when some invariant failed (an
+incomplete log fails ``log-complete``), else 0.
 """
 
 from __future__ import annotations
 
+import functools
 import json
 import sys
+from collections.abc import Callable
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import click
 from rich.console import Console
@@ -19,12 +23,42 @@ from rich.markup import escape
 from rich.progress import BarColumn, Progress, TaskID, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
+from yamabico.cli.options import force_option, json_option, quiet_option
+from yamabico.cli.textout import count, echo_json, percent, show, show_with
 from yamabico.cli.timing import render as render_timing
-from yamabico.timing import timing_log
+from yamabico.errors import YamabicoError
+from yamabico.outputs import check_output, write_bytes
+from yamabico.timing import TimingReport, timing_log
 from yamabico.trace.reader import open_log
-from yamabico.verify import Report, build_graph, to_json_obj, to_junit, verify_log, write_graph
-from yamabico.verify.graph import check_suffix
+from yamabico.verify import (
+    IDS,
+    Entry,
+    Report,
+    Unreadable,
+    build_graph,
+    to_json_obj,
+    to_junit,
+    verify_log,
+    write_graph,
+)
+from yamabico.verify.graph import SUFFIXES, check_suffix
 from yamabico.verify.invariants import parse_only
+
+EXIT_FAILED = 1
+EXIT_UNREADABLE = 2
+
+
+def verdict(report: Report) -> str:
+    """The last line of a log's audit (markup)."""
+    if not report.ok:
+        return f"[bold red]{len(report.failed)} invariant(s) failed:[/] {', '.join(report.failed)}"
+    if len(report.invariants) < len(IDS):
+        return (
+            f"[green]all selected invariants hold[/] "
+            f"({len(report.invariants)} of {len(IDS)} checked)"
+        )
+    return "[green]all invariants hold[/]"
+
 
 if TYPE_CHECKING:
     from yamabico.props import Property
@@ -34,14 +68,22 @@ if TYPE_CHECKING:
 def _mentions_properties(path: Path) -> bool:
     """Whether the log's scenario may carry ``[[properties]]`` (a cheap look: the
     property language is imported only for a log that may need it)."""
-    with open_log(path) as log:
-        text = log.scenario_text
+    try:
+        with open_log(path) as log:
+            text = log.scenario_text
+    except YamabicoError:
+        return False  # unreadable: its entry says so (the audit of the batch goes on)
     return bool(text and "properties" in text)
 
 
 def _render(report: Report, console: Console, props: PropsReport | None = None) -> None:
+    for item in _table(report, props):
+        console.print(item)
+
+
+def _table(report: Report, props: PropsReport | None = None) -> list[Any]:
     table = Table(
-        title=f"{escape(report.path)}: {report.events:,} events"
+        title=f"{escape(report.path)}: {count(report.events)} events"
         + ("" if report.complete else f" (incomplete: {escape(report.problem or '?')})"),
         title_justify="left",
     )
@@ -54,11 +96,11 @@ def _render(report: Report, console: Console, props: PropsReport | None = None) 
         example = ""
         if first is not None:
             who = first.pu if first.pid is None else f"{first.pu}/{first.pid}"
-            example = f"seq {first.seq}, t={first.t} us, {who}: {first.message}"
+            example = f"seq {first.seq}, t={count(first.t)} us, {who}: {first.message}"
         table.add_row(
             r.id,
             "[green]pass[/]" if r.ok else "[bold red]FAIL[/]",
-            str(r.count),
+            count(r.count),
             escape(example),
         )
     if props is not None and props.results:
@@ -66,30 +108,25 @@ def _render(report: Report, console: Console, props: PropsReport | None = None) 
         table.add_section()
     for p in props.results if props is not None else []:
         w = p.violations[0] if p.violations else None
-        verdict = {"pass": "[green]pass[/]", "vacuous": "[yellow]vacuous[/]"}.get(
+        result = {"pass": "[green]pass[/]", "vacuous": "[yellow]vacuous[/]"}.get(
             p.verdict, "[bold red]FAIL[/]"
         )
-        table.add_row(escape(p.id), verdict, str(p.count), escape(str(w or "")))
-    console.print(table)
+        table.add_row(escape(p.id), result, count(p.count), escape(str(w or "")))
+    out: list[Any] = [table]
     occ = next((r for r in report.invariants if r.id == "occupancy-under-100"), None)
     if occ is not None:
         for pu in occ.details.get("pus", []):
             peak = pu["peak_window"]
-            shares = ", ".join(f"{p['name']} {100 * p['share']:.1f}%" for p in pu["processes"])
-            console.print(
-                f"  occupancy {escape(pu['pu'])}: {100 * pu['busy_fraction']:.2f}% of the run; "
-                f"peak {100 * peak['fraction']:.2f}% in "
-                f"[{peak['start_us']:,}, {peak['end_us']:,}) us; {escape(shares)}"
+            shares = ", ".join(f"{p['name']} {percent(p['share'])}" for p in pu["processes"])
+            out.append(
+                f"  occupancy {escape(pu['pu'])}: {percent(pu['busy_fraction'])} of the run; "
+                f"peak {percent(peak['fraction'])} in "
+                f"[{count(peak['start_us'])}, {count(peak['end_us'])}) us; {escape(shares)}"
             )
-    verdict = (
-        "[green]all invariants hold[/]"
-        if report.ok
-        else (f"[bold red]{len(report.failed)} invariant(s) failed:[/] {', '.join(report.failed)}")
-    )
-    console.print(verdict)
+    out.append(verdict(report))
     if props is not None and props.results:
         vacuous = [r.id for r in props.results if r.ok and r.vacuous]
-        console.print(
+        out.append(
             (
                 "[green]all properties hold[/]"
                 if props.ok
@@ -98,14 +135,63 @@ def _render(report: Report, console: Console, props: PropsReport | None = None) 
             )
             + (f" ({len(vacuous)} vacuous: {escape(', '.join(vacuous))})" if vacuous else "")
         )
+    return out
+
+
+def audit_all(
+    logs: tuple[Path, ...],
+    audit: Callable[[Path, Callable[[int], None] | None], Report],
+    quiet: bool,
+) -> list[Entry]:
+    """Audit each log in turn; an unreadable one becomes an :class:`Unreadable` entry.
+
+    ``audit(path, on_progress)`` audits one log (raising a ``YamabicoError`` when it
+    cannot be read); each unreadable log also gets its ``error:`` line on stderr.
+    On a terminal, unless ``quiet``, a bar per log counts the events read.
+    """
+    entries: list[Entry] = []
+    err = Console(stderr=True)
+    bar = None
+    if not quiet and err.is_terminal:
+        bar = Progress(
+            TextColumn("{task.description}"),
+            BarColumn(),
+            TextColumn("{task.completed:,.0f} events"),
+            TimeElapsedColumn(),
+            console=err,
+            transient=True,
+        )
+        bar.start()
+    try:
+        for path in logs:
+            show_progress = None
+            if bar is not None:
+                task = bar.add_task(escape(str(path)), total=None)
+
+                def show_progress(n: int, task: TaskID = task) -> None:
+                    assert bar is not None
+                    bar.update(task, completed=n)
+
+            try:
+                entries.append(audit(path, show_progress))
+            except YamabicoError as exc:
+                click.echo(f"error: {exc}", err=True)
+                entries.append(Unreadable(str(path), str(exc)))
+    finally:
+        if bar is not None:
+            bar.stop()
+    return entries
 
 
 @click.command("verify")
 @click.argument("logs", nargs=-1, required=True, type=click.Path(path_type=Path))
-@click.option("--json", "as_json", is_flag=True, help="Print one JSON object, no table.")
+@json_option
 @click.option(
-    "--junit", type=click.Path(dir_okay=False, path_type=Path), help="Also write JUnit XML here."
+    "--junit",
+    type=click.Path(dir_okay=False, path_type=Path),
+    help="Also write a JUnit XML report here.",
 )
+@force_option
 @click.option(
     "--window-ms",
     type=click.IntRange(min=1),
@@ -126,7 +212,7 @@ def _render(report: Report, console: Console, props: PropsReport | None = None) 
     is_flag=True,
     help="Do not check the properties the log's own scenario carries ([[properties]]).",
 )
-@click.option("--quiet", is_flag=True, help="No progress bar.")
+@quiet_option
 @click.option(
     "--timing",
     "with_timing",
@@ -139,6 +225,7 @@ def verify_cmd(
     logs: tuple[Path, ...],
     as_json: bool,
     junit: Path | None,
+    force: bool,
     window_ms: int,
     only: str | None,
     quiet: bool,
@@ -156,6 +243,8 @@ def verify_cmd(
       yamabico verify run.mcap --props scenarios/props/walw.props
       yamabico verify run.mcap --timing
     """
+    if junit is not None:
+        check_output(junit, inputs=logs, suffixes=(".xml",), force=force, what="--junit")
     maybe = not no_log_props and any(_mentions_properties(path) for path in logs)
     if props_files or maybe:
         from yamabico.cli.propcheck import has_log_props, load_files
@@ -179,53 +268,56 @@ def verify_cmd(
         )
         return
     selected = parse_only(only.split(",")) if only is not None else None
-    err = Console(stderr=True)
-    if quiet or not err.is_terminal:
-        reports = [verify_log(path, window_ms=window_ms, only=selected) for path in logs]
-    else:
-        reports = []
-        with Progress(
-            TextColumn("{task.description}"),
-            BarColumn(),
-            TextColumn("{task.completed:,.0f} events"),
-            TimeElapsedColumn(),
-            console=err,
-            transient=True,
-        ) as bar:
-            for path in logs:
-                task = bar.add_task(escape(str(path)), total=None)
 
-                def show(n: int, task: TaskID = task) -> None:
-                    bar.update(task, completed=n)
+    def audit(path: Path, on_progress: Callable[[int], None] | None) -> Report:
+        return verify_log(path, window_ms=window_ms, only=selected, on_progress=on_progress)
 
-                reports.append(
-                    verify_log(path, window_ms=window_ms, only=selected, on_progress=show)
-                )
-    for report in reports:
-        for note in report.notes:
+    entries = audit_all(logs, audit, quiet)
+    for entry in entries:
+        for note in entry.notes if isinstance(entry, Report) else ():
             click.echo(f"note: {note}", err=True)
     if junit is not None:
-        try:
-            junit.write_bytes(to_junit(reports))
-        except OSError as exc:
-            raise click.ClickException(f"cannot write {junit}: {exc.strerror}") from None
-    timings = [timing_log(path) for path in logs] if with_timing else []
+        write_bytes(junit, to_junit(entries))
+    # Response times of the readable logs only (an unreadable one has its entry already).
+    timings = {
+        i: timing_log(e.path)
+        for i, e in enumerate(entries)
+        if with_timing and not isinstance(e, Unreadable)
+    }
     if as_json:
-        obj = to_json_obj(reports)
+        obj = to_json_obj(entries)
         if with_timing:
-            obj["ok"] = obj["ok"] and all(t.ok for t in timings)
-            for entry, t in zip(obj["logs"], timings, strict=True):
-                entry["timing"] = t.to_json_obj()
-        click.echo(json.dumps(obj))
-    else:
-        console = Console(highlight=False)
-        for i, report in enumerate(reports):
-            _render(report, console)
-            if with_timing:
-                render_timing(timings[i], console)
-    sys.stdout.flush()
-    if not all(r.ok for r in reports) or not all(t.ok for t in timings):
-        ctx.exit(1)
+            obj["ok"] = obj["ok"] and all(t.ok for t in timings.values())
+            for i, t in timings.items():
+                obj["logs"][i]["timing"] = t.to_json_obj()
+        echo_json(obj)
+    elif not quiet:
+        for i, entry in enumerate(entries):
+            if isinstance(entry, Unreadable):
+                show(f"[bold red]unreadable:[/] {escape(entry.error)}")
+                continue
+            show(*_table(entry))
+            if i in timings:
+                show_with(functools.partial(_draw_timing, timings[i]))
+    if any(isinstance(e, Unreadable) for e in entries):
+        ctx.exit(EXIT_UNREADABLE)
+    if not all(e.ok for e in entries) or not all(t.ok for t in timings.values()):
+        ctx.exit(EXIT_FAILED)
+
+
+def _draw_timing(t: TimingReport, console: Console) -> None:
+    render_timing(t, console)
+
+
+def graph_obj(output: Path, nodes: int, edges: int, problem: str | None) -> dict[str, Any]:
+    """``graph --json``: what was written (shape in the README)."""
+    return {
+        "output": str(output),
+        "nodes": nodes,
+        "edges": edges,
+        "complete": problem is None,
+        "problem": problem,
+    }
 
 
 def _verify_with_props(
@@ -304,26 +396,31 @@ def _verify_with_props(
     type=click.Path(dir_okay=False, path_type=Path),
     help="Where to write the graph: .graphml, .dot or .json (node-link).",
 )
-def graph_cmd(log: Path, output: Path) -> None:
+@force_option
+@json_option
+@quiet_option
+def graph_cmd(log: Path, output: Path, force: bool, as_json: bool, quiet: bool) -> None:
     """Write LOG's process/message graph: processes, message flows, parent -> child.
 
     \b
     Example:
       yamabico graph logs/corridor-s0.mcap -o corridor.graphml
     """
-    check_suffix(output)
+    check_output(output, inputs=[log], suffixes=SUFFIXES, force=force, what="-o")
+    check_suffix(output)  # a suffix no format uses (``-o graph``) is refused too
     with open_log(log) as reader:
         g = build_graph(reader.events())
         problem = None if reader.complete else reader.problem
     for note in reader.notes:
         click.echo(f"note: {note}", err=True)
-    try:
-        write_graph(g, output)
-    except OSError as exc:
-        raise click.ClickException(f"cannot write {output}: {exc.strerror}") from None
+    write_graph(g, output)
     if problem is not None:
         click.echo(f"warning: {log} is incomplete ({problem}); graph of what was read", err=True)
-    click.echo(f"{output}: {g.number_of_nodes()} nodes, {g.number_of_edges()} edges")
+    nodes, edges = g.number_of_nodes(), g.number_of_edges()
+    if as_json:
+        echo_json(graph_obj(output, nodes, edges, problem))
+    elif not quiet:
+        show(f"{output}: {count(nodes)} nodes, {count(edges)} edges", markup=False)
 
 
 __all__ = ["graph_cmd", "verify_cmd"]
