@@ -10,9 +10,11 @@ event, with ``on_violation`` to stop the run) and the fuzzer's in-memory audit.
 
 from __future__ import annotations
 
-from collections import deque
+import operator
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from typing import Any
+
+import msgspec
 
 from yamabico.props import language as L
 from yamabico.props import topics
@@ -22,6 +24,18 @@ from yamabico.props.report import Point, Report, Witness
 from yamabico.trace.events import EVENT_TYPES, Event
 
 _TAGS: dict[type, str] = {cls: cls.__struct_config__.tag for cls in EVENT_TYPES}  # type: ignore[misc]
+
+
+def _pid_of(cls: type) -> Callable[[Any], int | None]:
+    """A witness's pid of an event: its ``pid``, else its ``src_pid``, else None."""
+    names = {f.name for f in msgspec.structs.fields(cls)}
+    for attr in ("pid", "src_pid"):
+        if attr in names:
+            return operator.attrgetter(attr)
+    return lambda ev: None
+
+
+_PID: dict[type, Callable[[Any], int | None]] = {cls: _pid_of(cls) for cls in EVENT_TYPES}
 
 
 class PropsChecker:
@@ -43,7 +57,15 @@ class PropsChecker:
         wanted = set(self._by_topic)
         join = bool(wanted & (topics.MESSAGE_KINDS - {"msg_send"}))
         pose = any(t == "/sim/pose" and f in topics.POSE_DERIVED for t, f in fields)
-        self.context = topics.Context(join=join, pose_derived=pose)
+        # Only the fields some predicate reads are built (a message's args only when read).
+        read: dict[str, set[str]] = {}
+        for t, f in fields:
+            read.setdefault(t, set()).add(f)
+        self.context = topics.Context(
+            join=join,
+            pose_derived=pose,
+            fields={t: frozenset(fs) for t, fs in read.items() if t in topics.KERNEL_FIELDS},
+        )
         #: Kernel kinds whose field dicts are built (msg_send too, to join later events).
         self._kinds = {t for t in wanted if t in topics.KERNEL_FIELDS}
         if join:
@@ -53,6 +75,7 @@ class PropsChecker:
         self._wanted_types = frozenset(
             cls for cls, kind in _TAGS.items() if kind in self._kinds | {"proc", "run_end"}
         )
+        self._passing_types = frozenset(set(_TAGS) - self._wanted_types)
         #: ``/sim/*`` channels to read from a log (``/sim/world`` for the walls).
         self.sim_topics = frozenset(
             {t for t in wanted if t in topics.SIM_FIELDS} | ({"/sim/world"} if pose else set())
@@ -67,8 +90,38 @@ class PropsChecker:
     # -- feeding -----------------------------------------------------------
 
     def feed(self, records: Iterable[Event | tuple[str, int, Any]]) -> None:
-        """Take kernel events and ``(topic, t_us, obj)`` samples, in log order."""
-        deque(self.tee(records), maxlen=0)
+        """Take kernel events and ``(topic, t_us, obj)`` samples, in log order.
+
+        :meth:`tee`'s loop without passing the events on: this loop is where a log's
+        million events go by, and a generator's switch per event is a tenth of it.
+        """
+        passing = self._passing_types
+        event, sample = self.event, self.sample
+        skipped = 0
+        last: Event | None = None
+        # Before the first record every one is handled (it starts the monitors): -1.
+        nd = self._next_deadline if self._started else -1
+        for r in records:
+            cls = type(r)
+            if cls in passing:  # no property reads it: only the clock, if a deadline is due
+                if nd is None or r.t <= nd:  # type: ignore[union-attr]
+                    skipped += 1
+                    last = r  # type: ignore[assignment]
+                    continue
+            elif cls is tuple:
+                if last is not None:
+                    self.context.last_seq = last.seq
+                sample(*r)  # type: ignore[misc]
+                last = None
+                nd = self._next_deadline
+                continue
+            event(r)  # type: ignore[arg-type]
+            last = None
+            nd = self._next_deadline
+        self.events += skipped
+        if last is not None:
+            self.context.last_seq = last.seq
+            self._last_t = max(self._last_t, last.t)
 
     def tee(self, records: Iterable[Event | tuple[str, int, Any]]) -> Iterator[Event]:
         """Check ``records`` and pass their kernel events on (to the verifier, in one read).
@@ -134,33 +187,31 @@ class PropsChecker:
     def event(self, ev: Event) -> None:
         """One kernel event."""
         self.events += 1
-        kind = _TAGS[type(ev)]
+        cls = type(ev)
+        kind = _TAGS[cls]
         ctx = self.context
         if kind == "proc":
             ctx.note_proc(ev)  # type: ignore[arg-type]
         elif kind == "run_end":
             self.t_end = ev.t_end  # type: ignore[union-attr]
         t = ev.t
-        ctx.last_seq = ev.seq
-        wanted = kind in self._kinds
-        if wanted or not self._started:
-            pid = getattr(ev, "pid", None)
-            if pid is None:
-                pid = getattr(ev, "src_pid", None)
-            pt = Point(ev.seq, t, ev.pu, pid)
-            if not self._started:
-                self._start(pt)
+        seq = ev.seq
+        ctx.last_seq = seq
+        if not self._started:
+            self._start(Point(seq, t, ev.pu, _PID[cls](ev)))
         nd = self._next_deadline
         if nd is not None and t > nd:
             self._expire(t)
         self._last_t = t
-        if not wanted:
+        if kind not in self._kinds:
             return
-        rec = ctx.kernel(ev)
+        rec = ctx.lean(ev, kind)
         self._seen.add(kind)
         index = self._index.get(kind)
         if index is not None:
-            self._dispatch(index.select(rec), kind, rec, pt)
+            ms = index.select(rec)
+            if ms:  # most messages concern no monitor: no point to make
+                self._dispatch(ms, kind, rec, Point(seq, t, ev.pu, _PID[cls](ev)))
 
     def sample(self, topic: str, t_us: int, obj: Any) -> None:
         """One ``/sim/*`` sample recorded at ``t_us``."""
@@ -198,6 +249,10 @@ class PropsChecker:
         return Report(results, self.events, whole, problem)
 
 
+#: Value tuples an index remembers its answer for; beyond, it works each one out.
+_CACHE_MAX = 4096
+
+
 class _Index:
     """Which monitors of one topic an event can concern, by the values it has.
 
@@ -221,9 +276,25 @@ class _Index:
                 if key[0] not in fields:
                     fields.append(key[0])
         self.fields = tuple(fields)
+        #: The answer per tuple of the fields' values (process names, commands: few).
+        self._cache: dict[Any, list[Monitor]] = {}
 
     def select(self, rec: dict[str, Any]) -> list[Monitor]:
         """The monitors to show ``rec``."""
+        if not self.fields:
+            return self.always
+        try:
+            values = tuple(map(rec.get, self.fields))
+            found = self._cache.get(values)
+        except TypeError:  # a value that cannot be hashed (a list): no string, not cached
+            return self._select(rec)
+        if found is None:
+            found = self._select(rec)
+            if len(self._cache) < _CACHE_MAX:
+                self._cache[values] = found
+        return found
+
+    def _select(self, rec: dict[str, Any]) -> list[Monitor]:
         found: list[Monitor] = []
         for f in self.fields:
             value = rec.get(f)
