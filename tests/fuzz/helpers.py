@@ -82,6 +82,22 @@ def _reschedule_without_preemption(self: Machine, pu: ProcessingUnit) -> None:
         self._dispatch(top, pu)
 
 
+def _reschedule_equal_preempts(self: Machine, pu: ProcessingUnit) -> None:
+    """Let an equal priority preempt (``<`` for ``<=``): two equal processes take the
+    processor from each other for ever, at one virtual instant."""
+    while True:
+        top = pu.top_ready()
+        if top is None:
+            return
+        running = pu.running
+        if running is not None:
+            if top.priority < running.priority:
+                return
+            self._preempt(running, pu)
+        pu.pop_ready()
+        self._dispatch(top, pu)
+
+
 def _plant_buffer_ids_recycled(monkeypatch: pytest.MonkeyPatch) -> None:
     """Hand out a freed buffer's id again, as a slot allocator would: ids stop being
     unique within the run, though no id is ever held twice."""
@@ -121,6 +137,8 @@ def plant(monkeypatch: pytest.MonkeyPatch, bug: str) -> None:
         monkeypatch.setattr(Machine, "_reschedule", _reschedule_without_preemption)
     elif bug == "buffer-ids-recycled":
         _plant_buffer_ids_recycled(monkeypatch)
+    elif bug == "equal-priority-preempts":
+        monkeypatch.setattr(Machine, "_reschedule", _reschedule_equal_preempts)
     else:
         raise ValueError(bug)
 
@@ -133,6 +151,7 @@ BUGS: dict[str, str] = {
     "message-delivered-twice": "exactly-once-delivery",
     "preemption-skipped": "priority-dispatch",
     "buffer-ids-recycled": "buffers-freed",
+    "equal-priority-preempts": "run-ends",
 }
 
 

@@ -40,12 +40,12 @@ from typing import Any, Final
 
 from hypothesis import HealthCheck, Phase, Verbosity, given, seed, settings
 
+from yamabico.fuzz.budget import BudgetSink, RunDidNotEnd, watchdog
 from yamabico.fuzz.coverage import Coverage
 from yamabico.fuzz.model import Observed, OnePuModel, observe
 from yamabico.fuzz.scenario import FuzzScenario, build_machine
 from yamabico.fuzz.strategies import GenConfig, machines
 from yamabico.trace.events import Event
-from yamabico.trace.sink import ListSink
 from yamabico.verify import IDS, verify
 
 #: Invariants about how programs are written, not about the kernel: not failures here.
@@ -55,6 +55,9 @@ KERNEL_INVARIANTS: Final = tuple(i for i in IDS if i not in PROGRAM_RULES)
 #: Extra failure ids, besides invariant ids.
 KERNEL_ERROR: Final = "kernel-error"  # the kernel raised: "a kernel bug stops the run loudly"
 MODEL_AGREEMENT: Final = "model-agreement"  # a one-PU run differs from the reference model
+DEFAULT_MAX_EVENTS: Final = 5000  # a run's event budget
+RUN_ENDS: Final = "run-ends"  # the run exceeded its event budget or memory bound: a livelock?
+WATCHDOG_S: Final = 20.0  # [s] wall-clock, for a loop that emits no events (never in a sane run)
 
 
 @dataclass(frozen=True, slots=True)
@@ -63,7 +66,7 @@ class CampaignConfig:
 
     examples: int = 200
     seed: int = 0
-    max_events: int = 5000  # per run
+    max_events: int = DEFAULT_MAX_EVENTS  # per run: exceeding it is a failure (RUN_ENDS)
     gen: GenConfig = field(default_factory=GenConfig)
     invariants: tuple[str, ...] = KERNEL_INVARIANTS
     model: bool = True  # compare one-PU runs with the reference model
@@ -104,22 +107,52 @@ def run_example(
     max_events: int | None = None,
     invariants: Sequence[str] = KERNEL_INVARIANTS,
     model: bool = True,
+    watchdog_s: float = WATCHDOG_S,
 ) -> Outcome:
-    """Run one machine in memory and audit it."""
-    sink = ListSink()
+    """Run one machine in memory and audit it.
+
+    The run has an event budget (``max_events``, else the scenario's, else
+    ``CampaignConfig.max_events``) checked at every event: a run that exceeds
+    it did not end, and that is a failure (:data:`RUN_ENDS`), not a cut log.
+    """
+    limit = max_events if max_events is not None else scenario.max_events
+    sink = BudgetSink(limit if limit is not None else DEFAULT_MAX_EVENTS)
     failed: list[str] = []
     reasons: list[str] = []
-    limit = max_events if max_events is not None else scenario.max_events
     try:
         m = build_machine(scenario, sink=sink)
-        m.run(scenario.until_us, max_events=limit)
+        with watchdog(watchdog_s):
+            m.run(scenario.until_us)  # the sink holds the budget, inside an instant too
+    except RunDidNotEnd as exc:
+        where = f" (stopped at seq {exc.seq}, t={exc.t_us} us)" if exc.seq >= 0 else ""
+        return Outcome(scenario, sink.events, [RUN_ENDS], [f"{RUN_ENDS}: {exc.what}{where}"])
     except Exception as exc:  # a kernel bug: the run stops loudly, and that is a finding
         failed.append(KERNEL_ERROR)
         at = sink.events[-1].seq + 1 if sink.events else 0
         reasons.append(
             f"{KERNEL_ERROR}: the kernel raised at seq {at}: {type(exc).__name__}: {exc}"
         )
-    events = sink.events
+    failed_audit, why = audit(
+        scenario, sink.events, invariants=invariants, model=model and not failed
+    )
+    return Outcome(scenario, sink.events, failed + failed_audit, reasons + why)
+
+
+def audit(
+    scenario: FuzzScenario,
+    events: list[Event],
+    *,
+    invariants: Sequence[str] = KERNEL_INVARIANTS,
+    model: bool = True,
+) -> tuple[list[str], list[str]]:
+    """The audit of one finished run: ``(failed ids, one reason each)``.
+
+    The verifier's invariants first; then, if they all hold, the comparison
+    with the reference model. Further checks of a run (users' properties) go
+    here, each adding its ids and reasons.
+    """
+    failed: list[str] = []
+    reasons: list[str] = []
     report = verify(events, only=invariants)
     for r in report.invariants:
         if not r.ok:
@@ -127,13 +160,11 @@ def run_example(
             first = f": {r.violations[0]}" if r.violations else ""
             reasons.append(f"{r.id}{first}")
     if model and not failed and len(scenario.pus) == 1 and not scenario.links:
-        reference = OnePuModel(scenario)
-        if limit is None or len(events) < limit:  # the model has no event budget
-            diff = _first_difference(observe(events), reference.run())
-            if diff is not None:
-                failed.append(MODEL_AGREEMENT)
-                reasons.append(f"{MODEL_AGREEMENT}: {diff}")
-    return Outcome(scenario, events, failed, reasons)
+        diff = _first_difference(observe(events), OnePuModel(scenario).run())
+        if diff is not None:
+            failed.append(MODEL_AGREEMENT)
+            reasons.append(f"{MODEL_AGREEMENT}: {diff}")
+    return failed, reasons
 
 
 @dataclass(slots=True)

@@ -19,6 +19,7 @@ from pathlib import Path
 from typing import Final
 
 from yamabico.errors import YamabicoError
+from yamabico.fuzz.budget import bounded
 from yamabico.fuzz.scenario import FuzzScenario, build_machine, to_toml
 from yamabico.trace.writer import McapWriter
 from yamabico.verify import IDS
@@ -85,8 +86,9 @@ def write_counterexample(
         seed=MACHINE_SEED,
         extra_metadata=extra,
     ) as writer:
-        machine = build_machine(named, seed=MACHINE_SEED, sink=writer)
-        # A kernel crash is the finding: keep what was written before it.
+        machine = build_machine(named, seed=MACHINE_SEED, sink=bounded(writer, named.max_events))
+        # A kernel crash or a run past its budget (a livelock) is the finding: keep
+        # what was written before it.
         with contextlib.suppress(Exception):
             machine.run(named.until_us, max_events=named.max_events)
     return CounterexampleFiles(log_path, toml_path, name, failed)

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from yamabico.fuzz.budget import LivelockError, RunDidNotEnd, bounded
 from yamabico.fuzz.scenario import build_machine, parse_scenario
 from yamabico.sim.recording import CountingSink, Summary
 from yamabico.trace.writer import McapWriter, interrupt_guard
@@ -25,9 +26,15 @@ def record_fuzz(text: str, seed: int, path: Path, *, duration_us: int | None = N
         extra_metadata={"duration_us": str(until)},
     ) as writer:
         counting = CountingSink(writer)
-        machine = build_machine(scenario, seed=seed, sink=counting)
+        machine = build_machine(scenario, seed=seed, sink=bounded(counting, scenario.max_events))
         with interrupt_guard(lambda: machine.stop("interrupted")):
-            reason = machine.run(until, max_events=scenario.max_events)
+            try:
+                reason = machine.run(until, max_events=scenario.max_events)
+            except RunDidNotEnd as exc:  # the log so far is kept: it shows the loop
+                raise LivelockError(
+                    f"the run {exc.what} (at seq {exc.seq}, "
+                    f"t={exc.t_us} us); the log so far is in {path}"
+                ) from None
         return Summary(
             path=path,
             reason=reason,

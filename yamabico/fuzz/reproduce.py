@@ -21,6 +21,7 @@ from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 
 from yamabico.errors import NotALogError, YamabicoError
+from yamabico.fuzz.budget import bounded
 from yamabico.fuzz.scenario import build_machine, is_fuzz_scenario, parse_scenario
 from yamabico.kernel import Machine
 from yamabico.sim.build import build
@@ -113,7 +114,7 @@ def rerun_fuzz(
 ) -> None:
     """Re-run a fuzz scenario into ``sink``."""
     scenario = parse_scenario(text)
-    machine = build_machine(scenario, seed=seed, sink=sink)
+    machine = build_machine(scenario, seed=seed, sink=bounded(sink, scenario.max_events))
     attach(machine)
     until_us = _int_meta(metadata, "duration_us", None)  # `yamabico record --duration`
     machine.run(scenario.until_us if until_us is None else until_us, max_events=scenario.max_events)

@@ -1,0 +1,147 @@
+"""Runs that do not end are failures: an event budget and a memory bound per run.
+
+A kernel bug can loop for ever at one virtual instant (an equal priority that
+preempts, a retry that reschedules itself): the machine's own ``max_events`` is
+checked only between two actions, so such a loop never comes back to it, and a
+list sink grows until the host runs out of memory. The sinks here check the
+budget at *every* event, inside an instant too, and stop the run by raising
+:class:`RunDidNotEnd`; the campaign turns that into a counterexample ("did not
+finish within N events: a livelock?") that shrinks like any other.
+
+The memory bound counts the bytes the run's trace takes in memory, estimated
+per event (a fixed cost, plus the hex payload of a ``msg_send``): a run of few
+events with huge messages is as bounded as one of many small events.
+
+A loop that emits no event at all cannot be seen from a sink; the campaign's
+wall-clock watchdog (:func:`watchdog`) catches it, as a last resort that is not
+deterministic (it only ever fires on a run that would never end).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import signal
+import threading
+from collections.abc import Iterator
+from typing import Final
+
+from yamabico.errors import YamabicoError
+from yamabico.trace.events import Event, MsgSend
+from yamabico.trace.sink import Sink
+
+EVENT_BYTES: Final = 200  # [bytes] an event struct in memory, its strings included (estimate)
+DEFAULT_MAX_BYTES: Final = 64 * 1024 * 1024  # [bytes] a run's trace in memory
+
+
+class RunDidNotEnd(Exception):
+    """A run exceeded its event budget or memory bound (or the watchdog fired).
+
+    Like a kernel's exception, it is a finding about the kernel, not a user's
+    mistake: a campaign turns it into a counterexample, ``yamabico reproduce``
+    into "the re-run raised" where the log ends, ``yamabico record`` into
+    :class:`LivelockError`, its one error line.
+    """
+
+    def __init__(self, what: str, seq: int, t_us: int) -> None:
+        super().__init__(what)
+        self.what = what
+        self.seq = seq  # the first event over the budget
+        self.t_us = t_us  # its virtual time
+
+
+class LivelockError(YamabicoError):
+    """A recorded run exceeded its scenario's event budget inside one action."""
+
+
+class BudgetSink:
+    """Keep the events in memory (as ``ListSink``), within a budget checked at every event."""
+
+    __slots__ = ("bytes", "events", "max_bytes", "max_events")
+
+    def __init__(self, max_events: int, max_bytes: int = DEFAULT_MAX_BYTES) -> None:
+        self.events: list[Event] = []
+        self.max_events = max_events
+        self.max_bytes = max_bytes
+        self.bytes = 0
+
+    def emit(self, event: Event) -> None:
+        """Append the event, or raise :class:`RunDidNotEnd` when it is over the budget."""
+        size = EVENT_BYTES + len(event.data) if type(event) is MsgSend else EVENT_BYTES
+        self.bytes += size
+        events = self.events
+        if len(events) >= self.max_events:
+            raise RunDidNotEnd(
+                f"did not finish within {self.max_events} events: a livelock?",
+                event.seq,
+                event.t,
+            )
+        if self.bytes > self.max_bytes:
+            raise RunDidNotEnd(
+                f"its trace grew past {self.max_bytes} bytes in memory "
+                f"at {len(events)} events: a livelock?",
+                event.seq,
+                event.t,
+            )
+        events.append(event)
+
+
+class ForwardingBudget:
+    """Pass events on to another sink (a log writer), within the same event budget."""
+
+    __slots__ = ("count", "max_events", "sink")
+
+    def __init__(self, sink: Sink, max_events: int) -> None:
+        self.sink = sink
+        self.max_events = max_events
+        self.count = 0
+
+    def emit(self, event: Event) -> None:
+        """Forward the event, or raise :class:`RunDidNotEnd` past the budget."""
+        if self.count >= self.max_events:
+            raise RunDidNotEnd(
+                f"did not finish within {self.max_events} events: a livelock?", event.seq, event.t
+            )
+        self.count += 1
+        self.sink.emit(event)
+
+
+@contextlib.contextmanager
+def watchdog(seconds: float) -> Iterator[None]:
+    """Raise :class:`RunDidNotEnd` in the body after ``seconds`` of wall-clock time.
+
+    Uses ``SIGALRM``; where it is missing or this is not the main thread, it
+    does nothing (the event budget still holds for every loop that emits).
+    """
+    if (
+        seconds <= 0
+        or not hasattr(signal, "setitimer")
+        or threading.current_thread() is not threading.main_thread()
+    ):
+        yield
+        return
+
+    def fire(signum: int, frame: object) -> None:
+        raise RunDidNotEnd(
+            f"did not finish within {seconds:g} s of wall-clock time: a livelock that emits "
+            "no events?",
+            -1,
+            -1,
+        )
+
+    previous = signal.signal(signal.SIGALRM, fire)
+    signal.setitimer(signal.ITIMER_REAL, seconds)
+    try:
+        yield
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, previous)
+
+
+def bounded(sink: Sink, max_events: int | None) -> Sink:
+    """``sink`` behind the event budget of a run the kernel also stops at ``max_events``.
+
+    The kernel ends such a run between two actions with ``run_end`` (the event
+    after the budget); a loop inside one action never comes back to that check,
+    and the budget stops it one event later, where the campaign stopped it.
+    """
+    return sink if max_events is None else ForwardingBudget(sink, max_events + 1)
