@@ -18,6 +18,8 @@ from pathlib import Path
 import networkx as nx
 import pytest
 
+from yamabico.verify import IDS
+
 README = Path(__file__).resolve().parents[2] / "README.md"
 
 
@@ -70,7 +72,7 @@ def test_verify_json_reports_every_invariant_holding(recorded: tuple[Path, Path]
     assert report["ok"] is True
     (entry,) = report["logs"]
     assert entry["complete"] is True and entry["events"] > 1000
-    assert len(entry["invariants"]) == 15
+    assert len(entry["invariants"]) == len(IDS)
     assert all(inv["ok"] and not inv["violations"] for inv in entry["invariants"])
 
 

@@ -98,6 +98,28 @@ def _reschedule_equal_preempts(self: Machine, pu: ProcessingUnit) -> None:
         self._dispatch(top, pu)
 
 
+def _free_without_retry(m: Machine, pu: ProcessingUnit, buf: int) -> None:
+    """Free a buffer, but forget that a held message or RCS's backlog waits for it."""
+    from yamabico.trace.events import BufFree
+
+    pu.pool.give(buf)
+    m.sink.emit(BufFree(seq=m._take(), t=m.now_us, pu=pu.name, buf=buf))
+
+
+def _land_without_next(m: Machine, direction: Any, dst_pu: ProcessingUnit, item: Any) -> None:
+    """Land a message, but leave the next one of its line waiting (the wire is free)."""
+    queue = direction.queue
+    held, direction.queue = queue, type(queue)()
+    try:
+        _LAND(m, direction, dst_pu, item)
+    finally:
+        held.extend(direction.queue)
+        direction.queue = held
+
+
+_LAND: Callable[..., None] = transport.land
+
+
 def _plant_buffer_ids_recycled(monkeypatch: pytest.MonkeyPatch) -> None:
     """Hand out a freed buffer's id again, as a slot allocator would: ids stop being
     unique within the run, though no id is ever held twice."""
@@ -137,6 +159,10 @@ def plant(monkeypatch: pytest.MonkeyPatch, bug: str) -> None:
         monkeypatch.setattr(Machine, "_reschedule", _reschedule_without_preemption)
     elif bug == "buffer-ids-recycled":
         _plant_buffer_ids_recycled(monkeypatch)
+    elif bug == "retry-forgotten":
+        monkeypatch.setattr(transport, "free_buffer", _free_without_retry)
+    elif bug == "link-forgets-its-line":
+        monkeypatch.setattr(transport, "land", _land_without_next)
     elif bug == "equal-priority-preempts":
         monkeypatch.setattr(Machine, "_reschedule", _reschedule_equal_preempts)
     else:
@@ -152,6 +178,12 @@ BUGS: dict[str, str] = {
     "preemption-skipped": "priority-dispatch",
     "buffer-ids-recycled": "buffers-freed",
     "equal-priority-preempts": "run-ends",
+}
+
+#: Bugs of several PUs, links and full pools, and the invariant that must catch each.
+MACHINE_BUGS: dict[str, str] = {
+    "retry-forgotten": "held-message-moves",
+    "link-forgets-its-line": "link-carries",
 }
 
 

@@ -20,6 +20,8 @@ from yamabico.trace.events import (
     WAIT,
     BufFree,
     Event,
+    LinkRx,
+    LinkTx,
     MsgReceive,
     MsgSend,
     Proc,
@@ -48,6 +50,9 @@ AT_RISK: Final[dict[str, str]] = {
     "occupancy-under-100": "virtual time advanced",
     "known-addressees": "a process (not RCS) sent a message",
     "hierarchy-acyclic": "a process declared children",
+    "link-carries": "a message was sent to another PU",
+    "held-message-moves": "a buffer was freed on a PU while a message was on a wire to it",
+    "receiver-woken": "a waiting process was woken by a message",
 }
 
 
@@ -63,6 +68,7 @@ def at_risk(events: Sequence[Event]) -> set[str]:
         return risk
     risk.update(("log-complete", "seq-gap-free"))
     active: Counter[str] = Counter()
+    on_wire: Counter[str] = Counter()  # destination PU -> messages on a wire to it
     for ev in events:
         if isinstance(ev, State):
             risk.add("legal-transitions")
@@ -73,17 +79,25 @@ def at_risk(events: Sequence[Event]) -> set[str]:
             if ev.to == ACTIVE:
                 active[ev.pu] += 1
                 if ev.from_ == WAIT:
-                    risk.add("no-self-wake")
+                    risk.update(("no-self-wake", "receiver-woken"))
             elif ev.to == WAIT:
                 risk.add("wait-by-svc")
         elif isinstance(ev, MsgSend):
             risk.add("message-length")
             if ev.src_pid != 0:
                 risk.add("known-addressees")
+            if ev.dst_pu != ev.src_pu:
+                risk.add("link-carries")
         elif isinstance(ev, MsgReceive):
             risk.add("exactly-once-delivery")
         elif isinstance(ev, BufFree):
             risk.add("buffers-freed")
+            if on_wire[ev.pu] > 0:
+                risk.add("held-message-moves")
+        elif isinstance(ev, LinkTx):
+            on_wire[ev.to_pu] += 1
+        elif isinstance(ev, LinkRx):
+            on_wire[ev.pu] -= 1
         elif isinstance(ev, Proc):
             risk.update(("pid-range", "no-dynamic-processes"))
             if ev.children:

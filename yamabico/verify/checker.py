@@ -31,7 +31,7 @@ from yamabico.trace.events import (
     State,
     Svc,
 )
-from yamabico.verify import buffers, hierarchy, messages, procs
+from yamabico.verify import buffers, hierarchy, messages, procs, progress
 from yamabico.verify import invariants as inv
 from yamabico.verify.ids import UsedIds
 from yamabico.verify.occupancy import Occupancy
@@ -88,6 +88,8 @@ class Checker:
             LinkRx: messages.on_link_rx,
             RunEnd: _on_run_end,
         }
+        self.progress = progress.Progress()
+        progress.register(self)  # its handlers run after the ones above
 
     # -- recording -----------------------------------------------------------------
 
@@ -181,6 +183,8 @@ class Checker:
             for unit in dirty:
                 self.close_instant(unit, old, check=True)
             dirty.clear()
+        if self.progress.dirty:
+            progress.close_instant(self, old)
         if self.suspects:
             for proc, at in self.suspects:
                 if proc.state == WAIT and proc.queued > 0:
@@ -286,6 +290,8 @@ class Checker:
                 # A cut log that stops at power-on may not have declared every process yet.
                 procs.check_declarations(self)
             hierarchy.check(self)
+            if complete and end is not None:
+                progress.check_end(self, idle=end.reason == "idle")
         results = []
         for i, name in enumerate(inv.IDS):
             r = InvariantResult(name, self.stored[i], self.counts[i])

@@ -27,6 +27,9 @@ BUFFERS_FREED: Final = 11
 OCCUPANCY_UNDER_100: Final = 12
 KNOWN_ADDRESSEES: Final = 13
 HIERARCHY_ACYCLIC: Final = 14
+LINK_CARRIES: Final = 15
+HELD_MESSAGE_MOVES: Final = 16
+RECEIVER_WOKEN: Final = 17
 
 #: The ids, indexed by the constants above.
 IDS: Final[tuple[str, ...]] = (
@@ -45,6 +48,10 @@ IDS: Final[tuple[str, ...]] = (
     "occupancy-under-100",
     "known-addressees",
     "hierarchy-acyclic",
+    # Progress (yamabico.verify.progress): what RCS must get done.
+    "link-carries",
+    "held-message-moves",
+    "receiver-woken",
 )
 
 #: One line per id: what holds when the invariant passes.
@@ -64,6 +71,9 @@ SUMMARIES: Final[dict[str, str]] = {
     "occupancy-under-100": "no PU is 100 % busy over any window or over the whole run",
     "known-addressees": "a process sends only to children, servers or whom it heard from",
     "hierarchy-acyclic": "the declared parent -> child relation has no cycle",
+    "link-carries": "a free link takes the head of its line; a crossed message lands if it fits",
+    "held-message-moves": "a message held for a full pool moves once a freed buffer makes room",
+    "receiver-woken": "no run ends with a process in wait while a message is queued for it",
 }
 
 
