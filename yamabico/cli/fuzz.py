@@ -61,6 +61,13 @@ def _report(console: Console, result: CampaignResult) -> None:
         f"SVC statuses produced: {', '.join(produced) or 'none'}"
         + (f"  never produced: {', '.join(missing)}" if missing else "")
     )
+    from yamabico.fuzz.situations import SITUATIONS
+
+    unseen = cov.situations_never()
+    console.print(
+        f"kernel situations produced: {len(SITUATIONS) - len(unseen)}/{len(SITUATIONS)}"
+        + (f"  never produced: {', '.join(unseen)}" if unseen else "")
+    )
     from yamabico.fuzz.campaign import PROGRAM_RULES
 
     unchecked = [i for i in PROGRAM_RULES if i not in cfg.invariants]

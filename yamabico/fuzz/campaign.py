@@ -8,7 +8,7 @@ one PU is also compared, event kind by event kind, with the reference model
 
 Determinism (``--seed``): the campaign is one Hypothesis ``@given`` test run
 outside pytest with ``@seed(seed)``, no example database and only the
-``generate`` and ``shrink`` phases, no deadline and no health checks, so no
+``generate``, ``target`` and ``shrink`` phases, no deadline and no health checks, so no
 wall-clock time and no state from earlier runs reaches the choice of examples.
 The same seed gives the same examples, the same first failure and the same
 shrunk counterexample. (``derandomize=True`` would also be deterministic, but
@@ -38,12 +38,13 @@ from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Final
 
-from hypothesis import HealthCheck, Phase, Verbosity, given, seed, settings
+from hypothesis import HealthCheck, Phase, Verbosity, given, seed, settings, target
 
 from yamabico.fuzz.budget import BudgetSink, RunDidNotEnd, watchdog
 from yamabico.fuzz.coverage import Coverage
 from yamabico.fuzz.model import Observed, OnePuModel, observe
 from yamabico.fuzz.scenario import FuzzScenario, build_machine
+from yamabico.fuzz.situations import survey
 from yamabico.fuzz.strategies import GenConfig, machines
 from yamabico.trace.events import Event
 from yamabico.verify import IDS, verify
@@ -272,7 +273,7 @@ def run_campaign(
         database=None,
         deadline=None,
         derandomize=False,
-        phases=(Phase.generate, Phase.shrink),
+        phases=(Phase.generate, Phase.target, Phase.shrink),
         suppress_health_check=list(HealthCheck),
         verbosity=Verbosity.quiet,
         report_multiple_bugs=False,
@@ -287,9 +288,13 @@ def run_campaign(
             invariants=config.invariants,
             model=config.model,
         )
+        seen = survey(scenario, outcome.events)
+        # Steer towards the boundaries: full pools, long lines on the links.
+        target(seen.peak_pool, label="peak pool use")
+        target(float(seen.most_held), label="messages held in a link")
         if result.found_at is None:
             result.examples += 1
-            coverage.add(outcome.events)
+            coverage.add(outcome.events, seen)
         else:
             result.shrinks += 1
         if not outcome.ok:

@@ -1,7 +1,8 @@
 """What a campaign exercised: event kinds, SVCs and statuses, invariants put at risk.
 
 A green campaign that never produced a full pool or a preemption has tested
-little; this module says so. An invariant is *at risk* in a run when the run
+little; this module says so, with the kernel situations of
+:mod:`~yamabico.fuzz.situations` no run produced. An invariant is *at risk* in a run when the run
 holds the situation the invariant is about, so that a kernel bug there would
 have shown (the definitions are in :data:`AT_RISK`).
 """
@@ -13,6 +14,7 @@ from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from typing import Final
 
+from yamabico.fuzz.situations import SITUATIONS, Survey
 from yamabico.trace.events import (
     ACTIVE,
     KINDS,
@@ -118,9 +120,16 @@ class Coverage:
     svcs: Counter[str] = field(default_factory=Counter)  # SVCs by name
     risked: Counter[str] = field(default_factory=Counter)  # invariant -> runs at risk
     run_ends: Counter[str] = field(default_factory=Counter)  # run_end reasons
+    situations: Counter[str] = field(default_factory=Counter)  # SITUATIONS -> runs
+    peak_pool: float = 0.0  # the highest pool use of any run, a fraction of its size
+    most_held: int = 0  # the most messages a link direction held at once, in any run
 
-    def add(self, events: Sequence[Event]) -> None:
-        """Count one run's events."""
+    def add(self, events: Sequence[Event], seen: Survey | None = None) -> None:
+        """Count one run's events (and what :func:`~yamabico.fuzz.situations.survey` saw)."""
+        if seen is not None:
+            self.situations.update(seen.situations)
+            self.peak_pool = max(self.peak_pool, seen.peak_pool)
+            self.most_held = max(self.most_held, seen.most_held)
         self.runs += 1
         self.events += len(events)
         self.kinds.update(_kind(ev) for ev in events)
@@ -147,6 +156,10 @@ class Coverage:
     def kinds_never(self) -> list[str]:
         """Event kinds no run emitted."""
         return [k for k in KINDS if k not in self.kinds]
+
+    def situations_never(self) -> list[str]:
+        """Kernel situations (:data:`~yamabico.fuzz.situations.SITUATIONS`) no run produced."""
+        return [s for s in SITUATIONS if self.situations[s] == 0]
 
     def svcs_never(self) -> list[str]:
         """SVCs no run issued."""
