@@ -63,7 +63,7 @@ def test_the_same_seed_writes_the_same_counterexample(
     plant(monkeypatch, "send-to-self-accepted")
     for d in ("a", "b"):
         code, _, _ = run_main(
-            ["fuzz", "--quiet", "--seed", "5", "--out", str(tmp_path / d)], capsys
+            ["fuzz", "--quiet", "--seed", "6", "--out", str(tmp_path / d)], capsys
         )
         assert code == 1
     (a,) = (tmp_path / "a").glob("*.mcap")

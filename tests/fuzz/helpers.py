@@ -10,8 +10,10 @@ import pytest
 
 from yamabico.fuzz.ops import OpCompute, OpSend, OpSleep, OpWait
 from yamabico.fuzz.scenario import FuzzScenario, JobSpec, LinkSpec, ProcessSpec, PuSpec
-from yamabico.kernel import Send, Wait, calls, transport
+from yamabico.kernel import Alarm, Send, Wait, calls, transport
+from yamabico.kernel.link import Direction
 from yamabico.kernel.machine import Machine
+from yamabico.kernel.pool import BUF_HEADER_BYTES, BufferPool
 from yamabico.kernel.pu import ProcessingUnit
 from yamabico.trace.events import ACTIVE, OK, WAIT
 
@@ -120,6 +122,65 @@ def _land_without_next(m: Machine, direction: Any, dst_pu: ProcessingUnit, item:
 _LAND: Callable[..., None] = transport.land
 
 
+def _fits_one_short(self: Any, size: int) -> bool:
+    """Room test off by one: a message that would fill the pool exactly is refused."""
+    return bool(self.used + size + BUF_HEADER_BYTES < self.capacity)
+
+
+def _arrive_testing_the_source_pool(m: Machine, direction: Any) -> None:
+    """On arrival, test the *source* PU's pool for room instead of the destination's."""
+    direction.arrived = True
+    dst_pu = m.pus[direction.dst_pu]
+    item = direction.on_wire
+    assert item is not None
+    if not m.pus[direction.src_pu].pool.fits(len(item.data)):
+        dst_pu.blocked_links.append(direction)
+        return
+    transport.land(m, direction, dst_pu, item)
+
+
+def _latency_per_message_only(self: Any, size: int) -> int:
+    """A link's time forgets the bytes: per message only."""
+    return int(self.per_msg_us)
+
+
+def _retry_backlog_newest_first(m: Machine, pu: ProcessingUnit) -> None:
+    """After a free, land held lines, then RCS's backlog newest first (an ordering slip)."""
+    while pu.blocked_links:
+        direction = pu.blocked_links[0]
+        item = direction.on_wire
+        assert item is not None
+        if not pu.pool.fits(len(item.data)):
+            break
+        pu.blocked_links.pop(0)
+        transport.land(m, direction, pu, item)
+    while pu.backlog:
+        pid, data = pu.backlog[-1]
+        if not pu.pool.fits(len(data)):
+            break
+        pu.backlog.pop()
+        transport.send_local(m, pu, (pu.name, 0), pu.procs[pid], data)
+
+
+def _land_with_the_local_pu_in_register_a(
+    m: Machine, direction: Any, dst_pu: ProcessingUnit, item: Any
+) -> None:
+    """Land a remote message, but give the receiver its own PU as the sender's."""
+    from yamabico.kernel.link import InFlight
+
+    wrong = InFlight(item.msg, (dst_pu.name, item.src[1]), item.dst, item.data, item.src_buf)
+    _LAND(m, direction, dst_pu, wrong)
+
+
+def _alarm_from_the_dispatch(m: Machine, proc: Any, pu: ProcessingUnit, svc: Any) -> str:
+    """An alarm measured from when the process was dispatched, not from the SVC."""
+    if not isinstance(svc.us, int) or svc.us < 0 or len(svc.data) > 255:
+        return str(calls._alarm(m, proc, pu, svc))  # bad calls as before
+    calls._record(m, pu, proc, "alarm", {"us": svc.us, "len": len(svc.data)}, OK)
+    m.at(max(m.now_us, pu.run_start + svc.us), transport.rcs_send, m, proc.ctx.address, svc.data)
+    return OK
+
+
 def _plant_buffer_ids_recycled(monkeypatch: pytest.MonkeyPatch) -> None:
     """Hand out a freed buffer's id again, as a slot allocator would: ids stop being
     unique within the run, though no id is ever held twice."""
@@ -163,6 +224,18 @@ def plant(monkeypatch: pytest.MonkeyPatch, bug: str) -> None:
         monkeypatch.setattr(transport, "free_buffer", _free_without_retry)
     elif bug == "link-forgets-its-line":
         monkeypatch.setattr(transport, "land", _land_without_next)
+    elif bug == "pool-full-one-byte-early":
+        monkeypatch.setattr(BufferPool, "fits", _fits_one_short)
+    elif bug == "arrival-tests-the-source-pool":
+        monkeypatch.setattr(transport, "arrive", _arrive_testing_the_source_pool)
+    elif bug == "link-time-ignores-bytes":
+        monkeypatch.setattr(Direction, "latency_us", _latency_per_message_only)
+    elif bug == "backlog-newest-first":
+        monkeypatch.setattr(transport, "retry_waiting", _retry_backlog_newest_first)
+    elif bug == "register-a-names-the-local-pu":
+        monkeypatch.setattr(transport, "land", _land_with_the_local_pu_in_register_a)
+    elif bug == "alarm-from-the-dispatch":
+        monkeypatch.setitem(calls.HANDLERS, Alarm, _alarm_from_the_dispatch)
     elif bug == "equal-priority-preempts":
         monkeypatch.setattr(Machine, "_reschedule", _reschedule_equal_preempts)
     else:
@@ -185,6 +258,16 @@ MACHINE_BUGS: dict[str, str] = {
     "retry-forgotten": "held-message-moves",
     "link-forgets-its-line": "link-carries",
 }
+
+#: Bugs only the reference model of the whole machine sees (no invariant is broken).
+MODEL_BUGS: tuple[str, ...] = (
+    "pool-full-one-byte-early",
+    "arrival-tests-the-source-pool",
+    "link-time-ignores-bytes",
+    "backlog-newest-first",
+    "register-a-names-the-local-pu",
+    "alarm-from-the-dispatch",
+)
 
 
 def _push_ready_newest_first(self: ProcessingUnit, proc: Any) -> None:

@@ -15,7 +15,8 @@ The description, byte by byte:
   so rare combinations are not drowned by common ones); the message length all
   messages share when :attr:`Feature.UNIFORM` is on; the time quantum when
   :attr:`Feature.ALIGNED` is on; how many messages a tight pool holds, and by how
-  much it misses (exactly full, one byte short, one byte spare).
+  much it misses (exactly full, one byte short, one byte spare), and which
+  PUs keep a roomy pool.
 * ``wires``: two bytes per pair of PUs (latencies, and whether it is linked).
 * one string per process: its PU and pid, priority, children and servers
   (bit masks), how many ops it runs, then its ops, three bytes each (kind, two
@@ -127,7 +128,8 @@ def decode(
     quantum = 100 * (1 + head[4] % 10)  # [us]
     per_pool = 1 + head[5] % 4  # messages a tight pool holds
     miss = (0, -1, 1, 0)[head[5] >> 2 & 3]  # exactly full, one byte short, one spare
-    tight_pus = head[6] & 15  # bit i: PU i's pool is tight
+    # PU i's pool is roomy when bit i of both head[6] and head[5] >> 4 is set: 3 in 4 tight.
+    roomy_pus = head[6] & head[5] >> 4 & 15
     n_jobs = (head[6] >> 4) % (max_jobs + 1)
     names = [f"pu{i}" for i in range(n_pus)]
     aligned = Feature.ALIGNED in features
@@ -140,7 +142,7 @@ def decode(
     tight = BUF_HEADER_BYTES * per_pool + length * per_pool + miss
     pus = []
     for i, name in enumerate(names):
-        pool = tight if Feature.TIGHT in features and tight_pus >> i & 1 else ROOMY_POOL
+        pool = tight if Feature.TIGHT in features and not roomy_pus >> i & 1 else ROOMY_POOL
         devices = (ECHO_DEVICE,) if Feature.IO in features else ()
         if aligned:  # every event on the grid: arrivals, alarms and jobs collide
             costs = _grid_costs(quantum)

@@ -1,10 +1,12 @@
 """A fuzz campaign: generate machines, run them, audit every run, shrink a failure.
 
 Each example is a whole machine (:func:`yamabico.fuzz.strategies.machines`),
-run on the kernel into a :class:`~yamabico.trace.sink.ListSink` and audited in
-memory by :func:`yamabico.verify.verify` (no MCAP on the hot path). A run of
-one PU is also compared, event kind by event kind, with the reference model
-(:mod:`yamabico.fuzz.model`). A kernel exception is a failure too.
+run on the kernel into a :class:`~yamabico.fuzz.budget.BudgetSink` and audited
+in memory (:func:`audit`) by :func:`yamabico.verify.verify` (no MCAP on the hot
+path), then compared, PU by PU and event kind by event kind, with the reference
+model of the whole machine (:mod:`yamabico.fuzz.machine_model`). A kernel
+exception is a failure too, and so is a run that does not end within its event
+budget (:mod:`yamabico.fuzz.budget`).
 
 Determinism (``--seed``): the campaign is one Hypothesis ``@given`` test run
 outside pytest with ``@seed(seed)``, no example database and only the
@@ -42,7 +44,7 @@ from hypothesis import HealthCheck, Phase, Verbosity, given, seed, settings, tar
 
 from yamabico.fuzz.budget import BudgetSink, RunDidNotEnd, watchdog
 from yamabico.fuzz.coverage import Coverage
-from yamabico.fuzz.model import Observed, OnePuModel, observe
+from yamabico.fuzz.machine_model import MachineModel, first_difference, observe_machine
 from yamabico.fuzz.scenario import FuzzScenario, build_machine
 from yamabico.fuzz.situations import survey
 from yamabico.fuzz.strategies import GenConfig, machines
@@ -55,7 +57,7 @@ PROGRAM_RULES: Final = ("occupancy-under-100",)
 KERNEL_INVARIANTS: Final = tuple(i for i in IDS if i not in PROGRAM_RULES)
 #: Extra failure ids, besides invariant ids.
 KERNEL_ERROR: Final = "kernel-error"  # the kernel raised: "a kernel bug stops the run loudly"
-MODEL_AGREEMENT: Final = "model-agreement"  # a one-PU run differs from the reference model
+MODEL_AGREEMENT: Final = "model-agreement"  # a run differs from the reference model
 DEFAULT_MAX_EVENTS: Final = 5000  # a run's event budget
 RUN_ENDS: Final = "run-ends"  # the run exceeded its event budget or memory bound: a livelock?
 WATCHDOG_S: Final = 20.0  # [s] wall-clock, for a loop that emits no events (never in a sane run)
@@ -70,7 +72,7 @@ class CampaignConfig:
     max_events: int = DEFAULT_MAX_EVENTS  # per run: exceeding it is a failure (RUN_ENDS)
     gen: GenConfig = field(default_factory=GenConfig)
     invariants: tuple[str, ...] = KERNEL_INVARIANTS
-    model: bool = True  # compare one-PU runs with the reference model
+    model: bool = True  # compare every run with the reference model of the whole machine
 
 
 @dataclass(slots=True)
@@ -86,20 +88,6 @@ class Outcome:
     def ok(self) -> bool:
         """True when nothing failed."""
         return not self.failed
-
-
-def _first_difference(kernel: Observed, model: Observed) -> str | None:
-    for f in dataclasses.fields(Observed):
-        got, want = getattr(kernel, f.name), getattr(model, f.name)
-        if got == want:
-            continue
-        for i, (a, b) in enumerate(zip(got, want, strict=False)):
-            if a != b:
-                return f"{f.name} #{i}: kernel {a}, model {b}"
-        i = min(len(got), len(want))
-        extra = f"kernel {got[i]}" if len(got) > i else f"model {want[i]}"
-        return f"{f.name} #{i}: only the {extra.split()[0]} has it ({extra})"
-    return None
 
 
 def run_example(
@@ -160,8 +148,8 @@ def audit(
             failed.append(r.id)
             first = f": {r.violations[0]}" if r.violations else ""
             reasons.append(f"{r.id}{first}")
-    if model and not failed and len(scenario.pus) == 1 and not scenario.links:
-        diff = _first_difference(observe(events), OnePuModel(scenario).run())
+    if model and not failed:
+        diff = first_difference(observe_machine(events), MachineModel(scenario).run())
         if diff is not None:
             failed.append(MODEL_AGREEMENT)
             reasons.append(f"{MODEL_AGREEMENT}: {diff}")
