@@ -30,6 +30,7 @@ from yamabico.trace.events import Event, Svc
 from yamabico.trace.sink import ListSink
 
 GOAL_EXAMPLES_PER_S = 1000
+MAX_EVENTS = 100_000  # a run's budget: programs of 70 instructions take a few thousand events
 
 
 def gen_config(ops: int) -> GenConfig:
@@ -62,7 +63,10 @@ def generate(
 def campaign(args: tuple[int, int, int]) -> tuple[int, int, float, float]:
     examples, seed_, ops = args
     c0 = time.process_time()
-    r = run_campaign(CampaignConfig(examples=examples, seed=seed_, gen=gen_config(ops)))
+    config = CampaignConfig(
+        examples=examples, seed=seed_, max_events=MAX_EVENTS, gen=gen_config(ops)
+    )
+    r = run_campaign(config)
     assert r.ok, r.failure and r.failure.reasons
     return r.examples, r.coverage.events, r.elapsed_s, time.process_time() - c0
 
@@ -81,7 +85,7 @@ def main() -> None:
     t0, c0 = time.perf_counter(), time.process_time()
     for s in scenarios:
         sink = ListSink()
-        build_machine(s, sink=sink).run(s.until_us, max_events=5000)
+        build_machine(s, sink=sink).run(s.until_us, max_events=MAX_EVENTS)
         runs.append(sink.events)
     k_wall, k_cpu = time.perf_counter() - t0, time.process_time() - c0
     t0, c0 = time.perf_counter(), time.process_time()

@@ -65,7 +65,7 @@ def test_the_forwarding_budget_passes_events_on_within_the_budget() -> None:
 
 
 def test_the_watchdog_stops_a_loop_that_emits_nothing() -> None:
-    with pytest.raises(RunDidNotEnd, match="wall-clock time"), watchdog(0.05):
+    with pytest.raises(RunDidNotEnd, match="processor time"), watchdog(0.05):
         while True:
             pass
     with watchdog(5.0):

@@ -13,8 +13,8 @@ per event (a fixed cost, plus the hex payload of a ``msg_send``): a run of few
 events with huge messages is as bounded as one of many small events.
 
 A loop that emits no event at all cannot be seen from a sink; the campaign's
-wall-clock watchdog (:func:`watchdog`) catches it, as a last resort that is not
-deterministic (it only ever fires on a run that would never end).
+watchdog (:func:`watchdog`, on processor time) catches it, as a last resort
+that is not deterministic (it only ever fires on a run that would never end).
 """
 
 from __future__ import annotations
@@ -107,14 +107,18 @@ class ForwardingBudget:
 
 @contextlib.contextmanager
 def watchdog(seconds: float) -> Iterator[None]:
-    """Raise :class:`RunDidNotEnd` in the body after ``seconds`` of wall-clock time.
+    """Raise :class:`RunDidNotEnd` in the body after ``seconds`` of CPU time.
 
-    Uses ``SIGALRM``; where it is missing or this is not the main thread, it
-    does nothing (the event budget still holds for every loop that emits).
+    Uses the process's virtual timer (``ITIMER_VIRTUAL``, ``SIGVTALRM``): a loop
+    uses the processor, a loaded machine does not make a run look stuck, and
+    the real-time alarm stays free for others (pytest-timeout uses it). Where
+    it is missing or this is not the main thread, it does nothing (the event
+    budget still holds for every loop that emits).
     """
     if (
         seconds <= 0
         or not hasattr(signal, "setitimer")
+        or not hasattr(signal, "SIGVTALRM")
         or threading.current_thread() is not threading.main_thread()
     ):
         yield
@@ -122,19 +126,19 @@ def watchdog(seconds: float) -> Iterator[None]:
 
     def fire(signum: int, frame: object) -> None:
         raise RunDidNotEnd(
-            f"did not finish within {seconds:g} s of wall-clock time: a livelock that emits "
+            f"did not finish within {seconds:g} s of processor time: a livelock that emits "
             "no events?",
             -1,
             -1,
         )
 
-    previous = signal.signal(signal.SIGALRM, fire)
-    signal.setitimer(signal.ITIMER_REAL, seconds)
+    previous = signal.signal(signal.SIGVTALRM, fire)
+    signal.setitimer(signal.ITIMER_VIRTUAL, seconds)
     try:
         yield
     finally:
-        signal.setitimer(signal.ITIMER_REAL, 0)
-        signal.signal(signal.SIGALRM, previous)
+        signal.setitimer(signal.ITIMER_VIRTUAL, 0)
+        signal.signal(signal.SIGVTALRM, previous)
 
 
 def bounded(sink: Sink, max_events: int | None) -> Sink:

@@ -60,7 +60,8 @@ KERNEL_ERROR: Final = "kernel-error"  # the kernel raised: "a kernel bug stops t
 MODEL_AGREEMENT: Final = "model-agreement"  # a run differs from the reference model
 DEFAULT_MAX_EVENTS: Final = 5000  # a run's event budget
 RUN_ENDS: Final = "run-ends"  # the run exceeded its event budget or memory bound: a livelock?
-WATCHDOG_S: Final = 20.0  # [s] wall-clock, for a loop that emits no events (never in a sane run)
+HELD_ENOUGH: Final = 4  # messages in one link direction: the target stops pushing there
+WATCHDOG_S: Final = 20.0  # [s] of CPU, for a loop that emits no events (never in a sane run)
 
 
 @dataclass(frozen=True, slots=True)
@@ -279,7 +280,8 @@ def run_campaign(
         seen = survey(scenario, outcome.events)
         # Steer towards the boundaries: full pools, long lines on the links.
         target(seen.peak_pool, label="peak pool use")
-        target(float(seen.most_held), label="messages held in a link")
+        # Capped: three behind the wire is the corner; longer lines only cost time.
+        target(float(min(seen.most_held, HELD_ENOUGH)), label="messages held in a link")
         if result.found_at is None:
             result.examples += 1
             coverage.add(outcome.events, seen)

@@ -14,22 +14,11 @@ from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from typing import Final
 
-from yamabico.fuzz.situations import SITUATIONS, Survey
+from yamabico.fuzz.situations import SITUATIONS, Survey, survey
 from yamabico.trace.events import (
-    ACTIVE,
     KINDS,
     STATUSES,
-    WAIT,
-    BufFree,
     Event,
-    LinkRx,
-    LinkTx,
-    MsgReceive,
-    MsgSend,
-    Proc,
-    RunEnd,
-    State,
-    Svc,
 )
 from yamabico.verify import IDS
 
@@ -58,55 +47,14 @@ AT_RISK: Final[dict[str, str]] = {
 }
 
 
-def _kind(ev: Event) -> str:
-    tag: str = type(ev).__struct_config__.tag  # type: ignore[assignment]
+def _tag(kind: type) -> str:
+    tag: str = kind.__struct_config__.tag  # type: ignore[attr-defined]
     return tag
 
 
 def at_risk(events: Sequence[Event]) -> set[str]:
     """The invariants one run put at risk (see :data:`AT_RISK`)."""
-    risk: set[str] = set()
-    if not events:
-        return risk
-    risk.update(("log-complete", "seq-gap-free"))
-    active: Counter[str] = Counter()
-    on_wire: Counter[str] = Counter()  # destination PU -> messages on a wire to it
-    for ev in events:
-        if isinstance(ev, State):
-            risk.add("legal-transitions")
-            if ev.from_ == ACTIVE:
-                active[ev.pu] -= 1
-                if ev.cause == "dispatch" and active[ev.pu] > 0:
-                    risk.update(("single-running", "priority-dispatch"))
-            if ev.to == ACTIVE:
-                active[ev.pu] += 1
-                if ev.from_ == WAIT:
-                    risk.update(("no-self-wake", "receiver-woken"))
-            elif ev.to == WAIT:
-                risk.add("wait-by-svc")
-        elif isinstance(ev, MsgSend):
-            risk.add("message-length")
-            if ev.src_pid != 0:
-                risk.add("known-addressees")
-            if ev.dst_pu != ev.src_pu:
-                risk.add("link-carries")
-        elif isinstance(ev, MsgReceive):
-            risk.add("exactly-once-delivery")
-        elif isinstance(ev, BufFree):
-            risk.add("buffers-freed")
-            if on_wire[ev.pu] > 0:
-                risk.add("held-message-moves")
-        elif isinstance(ev, LinkTx):
-            on_wire[ev.to_pu] += 1
-        elif isinstance(ev, LinkRx):
-            on_wire[ev.pu] -= 1
-        elif isinstance(ev, Proc):
-            risk.update(("pid-range", "no-dynamic-processes"))
-            if ev.children:
-                risk.add("hierarchy-acyclic")
-        elif isinstance(ev, RunEnd) and ev.t_end > 0:
-            risk.add("occupancy-under-100")
-    return risk
+    return survey(None, events).risk
 
 
 @dataclass
@@ -125,21 +73,21 @@ class Coverage:
     most_held: int = 0  # the most messages a link direction held at once, in any run
 
     def add(self, events: Sequence[Event], seen: Survey | None = None) -> None:
-        """Count one run's events (and what :func:`~yamabico.fuzz.situations.survey` saw)."""
-        if seen is not None:
-            self.situations.update(seen.situations)
-            self.peak_pool = max(self.peak_pool, seen.peak_pool)
-            self.most_held = max(self.most_held, seen.most_held)
+        """Count one run's events, from what :func:`~yamabico.fuzz.situations.survey`
+        saw in them (surveyed here, without the scenario, when not given)."""
+        if seen is None:
+            seen = survey(None, events)
+        self.situations.update(seen.situations)
+        self.peak_pool = max(self.peak_pool, seen.peak_pool)
+        self.most_held = max(self.most_held, seen.most_held)
         self.runs += 1
         self.events += len(events)
-        self.kinds.update(_kind(ev) for ev in events)
-        for ev in events:
-            if isinstance(ev, Svc):
-                self.statuses[ev.status] += 1
-                self.svcs[ev.svc] += 1
-            elif isinstance(ev, RunEnd):
-                self.run_ends[ev.reason] += 1
-        self.risked.update(at_risk(events))
+        self.kinds.update(_tag(k) for k in seen.kinds)
+        self.statuses.update(seen.statuses)
+        self.svcs.update(seen.svcs)
+        if seen.run_end is not None:
+            self.run_ends[seen.run_end] += 1
+        self.risked.update(seen.risk)
 
     def exercised(self, invariants: Iterable[str] = IDS) -> list[str]:
         """The invariants at risk in at least one run, in report order."""

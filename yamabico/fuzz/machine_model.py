@@ -175,6 +175,7 @@ class _Pu:
     capacity: int
     devices: frozenset[str]
     used: int = 0
+    active: int = 0  # processes in the active state (a shortcut: none is the common case)
     running: _Proc | None = None
     procs: dict[int, _Proc] = field(default_factory=dict)
     lines: dict[str, _Line] = field(default_factory=dict)  # destination PU -> direction
@@ -259,6 +260,7 @@ class MachineModel:
     def _activate(self, pu: _Pu, proc: _Proc, cause: str, msg: int | None) -> None:
         self._state(pu, proc, None if cause == "boot" else proc.state, ACTIVE, cause)
         proc.state = ACTIVE
+        pu.active += 1
         self.stamps += 1
         proc.stamp = self.stamps
         self.dirty.append(pu)
@@ -267,9 +269,13 @@ class MachineModel:
         self._state(pu, proc, RUNNING, to, cause)
         pu.running = None
         proc.state = to
+        if to == ACTIVE:
+            pu.active += 1
         self.dirty.append(pu)
 
     def _top(self, pu: _Pu) -> _Proc | None:
+        if not pu.active:
+            return None
         ready = [p for p in pu.procs.values() if p.state == ACTIVE and not p.dead]
         return min(ready, key=lambda p: (-p.priority, p.stamp), default=None)
 
@@ -296,6 +302,7 @@ class MachineModel:
     def _dispatch(self, pu: _Pu, proc: _Proc) -> None:
         self._state(pu, proc, ACTIVE, RUNNING, "dispatch")
         proc.state = RUNNING
+        pu.active -= 1
         pu.running = proc
         if proc.receiving:
             proc.receiving = False

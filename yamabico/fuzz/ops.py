@@ -14,6 +14,7 @@ uses the processor without a message.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Generator, Sequence
 from dataclasses import dataclass
 from typing import Any, Final, Literal, TypeAlias, cast
@@ -88,8 +89,10 @@ _WAIT: Final = Wait()
 _NOT_AN_SVC: Final = cast(SVC, "not an svc")  # a fault on purpose: the kernel must survive it
 
 
+@functools.lru_cache(maxsize=4096)
 def payload(length: int, key: int) -> bytes:
-    """The bytes of a generated message: ``key`` first, then a fixed pattern."""
+    """The bytes of a generated message: ``key`` first, then a fixed pattern (cached:
+    every run of every campaign asks for the same few)."""
     if length <= 0:
         return b""
     return bytes([key & 0xFF]) + bytes((key + 7 * i) & 0xFF for i in range(1, length))

@@ -20,6 +20,8 @@ from typing import Final
 from yamabico.fuzz.scenario import FuzzScenario
 from yamabico.kernel.pool import BUF_HEADER_BYTES
 from yamabico.trace.events import (
+    ACTIVE,
+    WAIT,
     BufAlloc,
     BufFree,
     Event,
@@ -28,6 +30,8 @@ from yamabico.trace.events import (
     LinkTx,
     MsgReceive,
     MsgSend,
+    Proc,
+    RunEnd,
     State,
     Svc,
 )
@@ -58,18 +62,36 @@ class Survey:
     situations: set[str] = field(default_factory=set)
     peak_pool: float = 0.0  # the highest use of any pool, a fraction of its size
     most_held: int = 0  # the most messages one link direction held at once
+    risk: set[str] = field(default_factory=set)  # invariants at risk (coverage.AT_RISK)
+    kinds: set[type] = field(default_factory=set)  # event types seen
+    statuses: Counter[str] = field(default_factory=Counter)  # SVC statuses
+    svcs: Counter[str] = field(default_factory=Counter)  # SVCs by name
+    run_end: str | None = None  # the run_end reason
 
 
-def survey(scenario: FuzzScenario, events: Sequence[Event]) -> Survey:
-    """The situations and measures of one run of ``scenario``."""
+def survey(scenario: FuzzScenario | None, events: Sequence[Event]) -> Survey:
+    """The situations, measures and risks of one run of ``scenario``, in one pass.
+
+    Without the scenario (a foreign log), pool use and held links cannot be
+    judged: only the risks, kinds, statuses and the other situations are.
+    """
     out = Survey()
     seen = out.situations
-    capacity = {pu.name: pu.pool_bytes for pu in scenario.pus}
-    latency = {}
-    for lk in scenario.links:
+    risk = out.risk
+    kinds = out.kinds
+    statuses, svcs = out.statuses, out.svcs
+    if events:
+        risk.update(("log-complete", "seq-gap-free"))
+    pus = scenario.pus if scenario is not None else ()
+    links = scenario.links if scenario is not None else ()
+    procs = scenario.processes if scenario is not None else ()
+    capacity = {pu.name: pu.pool_bytes for pu in pus}
+    latency: dict[tuple[str, str], tuple[int, int]] = {}
+    for lk in links:
         latency[(lk.a, lk.b)] = latency[(lk.b, lk.a)] = (lk.per_msg_us, lk.per_byte_us)
-    known = {p.address: set(p.children) | set(p.servers) for p in scenario.processes}
-    priority = {p.address: p.priority for p in scenario.processes}
+    known = {p.address: set(p.children) | set(p.servers) for p in procs}
+    priority = {p.address: p.priority for p in procs}
+    active: Counter[str] = Counter()  # pu -> active processes
     ready: Counter[tuple[str, int]] = Counter()  # (pu, priority) -> active processes
     used: Counter[str] = Counter()
     held_bytes: dict[int, tuple[str, int]] = {}  # buf -> (pu, bytes)
@@ -83,7 +105,36 @@ def survey(scenario: FuzzScenario, events: Sequence[Event]) -> Survey:
     heard: dict[tuple[str, int], set[tuple[str, int]]] = {}
     senders: dict[int, tuple[str, int]] = {}
     for ev in events:
-        if isinstance(ev, BufAlloc):
+        kinds.add(type(ev))
+        if isinstance(ev, State):
+            risk.add("legal-transitions")
+            cause = ev.cause
+            if cause == "preempt":
+                seen.add("preemption")
+            elif cause == "message":
+                seen.add("wake-by-message")
+            level = priority.get((ev.pu, ev.pid), -1)
+            if ev.from_ == ACTIVE:
+                active[ev.pu] -= 1
+                ready[(ev.pu, level)] -= 1
+                if cause == "dispatch":
+                    if active[ev.pu] > 0:
+                        risk.update(("single-running", "priority-dispatch"))
+                    if level >= 0 and ready[(ev.pu, level)] > 0:
+                        seen.add("equal-priorities-ready")
+            if ev.to == ACTIVE:
+                active[ev.pu] += 1
+                ready[(ev.pu, level)] += 1
+                if ev.from_ == WAIT:
+                    risk.update(("no-self-wake", "receiver-woken"))
+            elif ev.to == WAIT:
+                risk.add("wait-by-svc")
+        elif isinstance(ev, Svc):
+            statuses[ev.status] += 1
+            svcs[ev.svc] += 1
+            if ev.status == "ENOBUF":
+                seen.add("enobuf")
+        elif isinstance(ev, BufAlloc):
             size = ev.size + BUF_HEADER_BYTES
             held_bytes[ev.buf] = (ev.pu, size)
             used[ev.pu] += size
@@ -99,10 +150,15 @@ def survey(scenario: FuzzScenario, events: Sequence[Event]) -> Survey:
             if pu_size is not None:
                 used[pu_size[0]] -= pu_size[1]
             free_at[ev.pu] = ev.t
+            risk.add("buffers-freed")
             if wire_to[ev.pu] > 0:
                 seen.add("held-then-freed")
+                risk.add("held-message-moves")
         elif isinstance(ev, MsgSend):
             senders[ev.msg] = (ev.src_pu, ev.src_pid)
+            risk.add("message-length")
+            if ev.src_pid != 0:
+                risk.add("known-addressees")
             if ev.src_pid == 0:
                 if rcs_at.get(ev.pu) == ev.t:
                     seen.add("two-rcs-at-one-instant")
@@ -113,6 +169,7 @@ def survey(scenario: FuzzScenario, events: Sequence[Event]) -> Survey:
                     seen.add("rcs-backlog")
             if ev.dst_pu != ev.src_pu:
                 seen.add("remote-message")
+                risk.add("link-carries")
                 d = (ev.src_pu, ev.dst_pu)
                 lines[d] += 1
                 if lines[d] > 1:
@@ -140,25 +197,18 @@ def survey(scenario: FuzzScenario, events: Sequence[Event]) -> Survey:
                 if ev.t > t0 + per_msg + per_byte * n:
                     seen.add("link-held-for-full-pool")
         elif isinstance(ev, MsgReceive):
+            risk.add("exactly-once-delivery")
             sender = senders.pop(ev.msg, None)
             if sender is not None and sender[1] != 0:
                 heard.setdefault((ev.pu, ev.pid), set()).add(sender)
-        elif isinstance(ev, State):
-            cause = ev.cause
-            if cause == "preempt":
-                seen.add("preemption")
-            elif cause == "message":
-                seen.add("wake-by-message")
-            level = priority.get((ev.pu, ev.pid), -1)
-            if ev.from_ == "active":
-                ready[(ev.pu, level)] -= 1
-                if cause == "dispatch" and ready[(ev.pu, level)] > 0:
-                    seen.add("equal-priorities-ready")
-            if ev.to == "active":
-                ready[(ev.pu, level)] += 1
-        elif isinstance(ev, Svc):
-            if ev.status == "ENOBUF":
-                seen.add("enobuf")
+        elif isinstance(ev, Proc):
+            risk.update(("pid-range", "no-dynamic-processes"))
+            if ev.children:
+                risk.add("hierarchy-acyclic")
+        elif isinstance(ev, RunEnd):
+            out.run_end = ev.reason
+            if ev.t_end > 0:
+                risk.add("occupancy-under-100")
         elif isinstance(ev, Fault):
             seen.add("fault")
     return out
