@@ -104,7 +104,7 @@ def _check_out_dir(folder: Path) -> None:
     type=click.IntRange(min=10),
     default=5000,
     show_default=True,
-    help="Event budget of one run.",
+    help="Event budget of one run; a run that exceeds it fails (a livelock?).",
 )
 @click.option(
     "--out",
