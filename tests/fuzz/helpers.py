@@ -181,6 +181,19 @@ def _alarm_from_the_dispatch(m: Machine, proc: Any, pu: ProcessingUnit, svc: Any
     return OK
 
 
+_DISPATCH: Callable[..., None] = Machine._dispatch
+
+
+def _dispatch_keeping_the_old_clock(self: Machine, proc: Any, pu: ProcessingUnit) -> None:
+    """Dispatch, but a process resumed after a preemption keeps the PU's old start time:
+    its running time is counted from when the process before it was dispatched."""
+    resumed = proc.remaining_us > 0
+    before = pu.run_start
+    _DISPATCH(self, proc, pu)
+    if resumed:
+        pu.run_start = before
+
+
 def _plant_buffer_ids_recycled(monkeypatch: pytest.MonkeyPatch) -> None:
     """Hand out a freed buffer's id again, as a slot allocator would: ids stop being
     unique within the run, though no id is ever held twice."""
@@ -236,6 +249,8 @@ def plant(monkeypatch: pytest.MonkeyPatch, bug: str) -> None:
         monkeypatch.setattr(transport, "land", _land_with_the_local_pu_in_register_a)
     elif bug == "alarm-from-the-dispatch":
         monkeypatch.setitem(calls.HANDLERS, Alarm, _alarm_from_the_dispatch)
+    elif bug == "occupancy-from-the-old-dispatch":
+        monkeypatch.setattr(Machine, "_dispatch", _dispatch_keeping_the_old_clock)
     elif bug == "equal-priority-preempts":
         monkeypatch.setattr(Machine, "_reschedule", _reschedule_equal_preempts)
     else:
@@ -267,6 +282,7 @@ MODEL_BUGS: tuple[str, ...] = (
     "backlog-newest-first",
     "register-a-names-the-local-pu",
     "alarm-from-the-dispatch",
+    "occupancy-from-the-old-dispatch",
 )
 
 

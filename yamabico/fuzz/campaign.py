@@ -44,10 +44,16 @@ from hypothesis import HealthCheck, Phase, Verbosity, given, seed, settings, tar
 
 from yamabico.fuzz.budget import BudgetSink, RunDidNotEnd, watchdog
 from yamabico.fuzz.coverage import Coverage
-from yamabico.fuzz.machine_model import MachineModel, first_difference, observe_machine
+from yamabico.fuzz.machine_model import (
+    MachineModel,
+    first_difference,
+    observe_machine,
+    occupancy_difference,
+)
 from yamabico.fuzz.scenario import FuzzScenario, build_machine
 from yamabico.fuzz.situations import survey
 from yamabico.fuzz.strategies import GenConfig, machines
+from yamabico.kernel import Machine
 from yamabico.trace.events import Event
 from yamabico.verify import IDS, verify
 
@@ -109,10 +115,12 @@ def run_example(
     sink = BudgetSink(limit if limit is not None else DEFAULT_MAX_EVENTS)
     failed: list[str] = []
     reasons: list[str] = []
+    busy: dict[str, int] | None = None
     try:
         m = build_machine(scenario, sink=sink)
         with watchdog(watchdog_s):
             m.run(scenario.until_us)  # the sink holds the budget, inside an instant too
+        busy = kernel_occupancy(m)
     except RunDidNotEnd as exc:
         where = f" (stopped at seq {exc.seq}, t={exc.t_us} us)" if exc.seq >= 0 else ""
         return Outcome(scenario, sink.events, [RUN_ENDS], [f"{RUN_ENDS}: {exc.what}{where}"])
@@ -123,9 +131,17 @@ def run_example(
             f"{KERNEL_ERROR}: the kernel raised at seq {at}: {type(exc).__name__}: {exc}"
         )
     failed_audit, why = audit(
-        scenario, sink.events, invariants=invariants, model=model and not failed
+        scenario, sink.events, invariants=invariants, model=model and not failed, busy_us=busy
     )
     return Outcome(scenario, sink.events, failed + failed_audit, reasons + why)
+
+
+def kernel_occupancy(m: Machine) -> dict[str, int]:
+    """The running time [us] the kernel counted, per process (``pu/pid``) and per PU."""
+    out = {f"{pu}/{pid}": us for (pu, pid), us in m.process_busy_us().items()}
+    for name, share in m.occupancy().items():
+        out[name] = round(share * max(m.now_us, 1))
+    return out
 
 
 def audit(
@@ -134,12 +150,14 @@ def audit(
     *,
     invariants: Sequence[str] = KERNEL_INVARIANTS,
     model: bool = True,
+    busy_us: dict[str, int] | None = None,
 ) -> tuple[list[str], list[str]]:
     """The audit of one finished run: ``(failed ids, one reason each)``.
 
     The verifier's invariants first; then, if they all hold, the comparison
-    with the reference model. Further checks of a run (users' properties) go
-    here, each adding its ids and reasons.
+    with the reference model: the events, and the running time the kernel
+    counted (``busy_us``, :func:`kernel_occupancy`) if given. Further checks of
+    a run (users' properties) go here, each adding its ids and reasons.
     """
     failed: list[str] = []
     reasons: list[str] = []
@@ -150,7 +168,10 @@ def audit(
             first = f": {r.violations[0]}" if r.violations else ""
             reasons.append(f"{r.id}{first}")
     if model and not failed:
-        diff = first_difference(observe_machine(events), MachineModel(scenario).run())
+        reference = MachineModel(scenario)
+        diff = first_difference(observe_machine(events), reference.run())
+        if diff is None and busy_us is not None:
+            diff = occupancy_difference(busy_us, reference.occupancy())
         if diff is not None:
             failed.append(MODEL_AGREEMENT)
             reasons.append(f"{MODEL_AGREEMENT}: {diff}")

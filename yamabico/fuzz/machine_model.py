@@ -19,7 +19,10 @@ counter"). The rules it follows are the docs' (docs/kernel.md), one by one:
   the line (holding the wire) until a buffer is freed there; after a free the
   held lines land first (in the order they arrived), then the backlog;
 * register A: a message's sender is ``(pu, pid)``, RCS being pid 0 of the
-  destination PU.
+  destination PU;
+* occupancy: a process's running time runs from its dispatch to the moment it
+  leaves the processor (the switch cost included), and to the end of the run
+  for the one still running (:meth:`MachineModel.occupancy`).
 
 Observations are kept per PU (:class:`PuObserved`): events of one PU at one
 instant come in one order, whatever the order of PUs. :func:`first_difference`
@@ -110,6 +113,16 @@ def observe_machine(events: Iterable[Event]) -> dict[str, PuObserved]:
     return out
 
 
+def occupancy_difference(kernel: dict[str, int], model: dict[str, int]) -> str | None:
+    """The first process or PU whose running time the two count differently."""
+    for who in model:
+        if kernel.get(who) != model[who]:
+            return (
+                f"occupancy {who}: kernel {kernel.get(who)} us of running time, model {model[who]}"
+            )
+    return None
+
+
 def first_difference(kernel: dict[str, PuObserved], model: dict[str, PuObserved]) -> str | None:
     """The first observation where the two differ, named by PU, kind and index."""
     empty = PuObserved()
@@ -145,6 +158,8 @@ class _Proc:
     receiving: bool = False
     stamp: int = 0
     dead: bool = False
+    run_us: int = 0  # running time so far [us] (occupancy)
+    since: int = 0  # when it was last dispatched [us]
 
 
 @dataclass
@@ -234,7 +249,10 @@ class MachineModel:
                 self._activate(pu, proc, "boot", None)
         self._settle()
         for _ in range(max_actions):
-            if not self.heap or self.heap[0][0] > self.until_us:
+            if not self.heap:
+                break
+            if self.heap[0][0] > self.until_us:
+                self.t = self.until_us  # the run ends at its duration
                 break
             t, _, what, args = heapq.heappop(self.heap)
             self.t = t
@@ -252,6 +270,18 @@ class MachineModel:
             self._settle()
         return self.obs
 
+    def occupancy(self) -> dict[str, int]:
+        """After :meth:`run`: running time [us] per process (``pu/pid``) and per PU."""
+        out: dict[str, int] = {}
+        for pu in self.pus.values():
+            total = 0
+            for pid, p in pu.procs.items():
+                us = p.run_us + (self.t - p.since if pu.running is p else 0)
+                out[f"{pu.name}/{pid}"] = us
+                total += us
+            out[pu.name] = total
+        return out
+
     # -- the dispatcher --------------------------------------------------------------------
 
     def _state(self, pu: _Pu, proc: _Proc, frm: str | None, to: str, cause: str) -> None:
@@ -267,6 +297,7 @@ class MachineModel:
 
     def _leave(self, pu: _Pu, proc: _Proc, to: str, cause: str) -> None:
         self._state(pu, proc, RUNNING, to, cause)
+        proc.run_us += self.t - proc.since
         pu.running = None
         proc.state = to
         if to == ACTIVE:
@@ -304,6 +335,7 @@ class MachineModel:
         proc.state = RUNNING
         pu.active -= 1
         pu.running = proc
+        proc.since = self.t
         if proc.receiving:
             proc.receiving = False
             proc.resume = self._receive(pu, proc)
@@ -348,6 +380,7 @@ class MachineModel:
         proc.dead = True
         proc.pending = None
         if pu.running is proc:
+            proc.run_us += self.t - proc.since
             pu.running = None
         if proc.held is not None:
             self._free(pu, proc.held)
