@@ -43,7 +43,7 @@ import enum
 from collections.abc import Sequence
 from typing import Final
 
-from yamabico.fuzz.decode import NOWHERE, ArgBytes, Reach, decode_op
+from yamabico.fuzz.decode import ArgBytes, Reach, decode_op
 from yamabico.fuzz.ops import (
     ECHO_DEVICE,
     Op,
@@ -263,6 +263,3 @@ def _ops(
         else:  # bad calls, decoded as the classic generator does (codes 200..255)
             ops.append(decode_op(200 + b % 56, ArgBytes(bytes((a, b))), reach, True))
     return tuple(ops)
-
-
-__all__ = ["HEAD_BYTES", "NOWHERE", "Feature", "decode"]
