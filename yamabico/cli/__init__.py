@@ -32,6 +32,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "export": ("yamabico.cli.export", "export_cmd"),
     "fuzz": ("yamabico.cli.fuzz", "fuzz"),
     "reproduce": ("yamabico.cli.reproduce", "reproduce_cmd"),
+    "timing": ("yamabico.cli.timing", "timing_cmd"),
 }
 
 
