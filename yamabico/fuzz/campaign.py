@@ -23,7 +23,8 @@ in the *loaded* local modules into examples (a private mechanism, see
 :func:`_no_local_constants`), which would make ``yamabico fuzz`` and the same
 campaign under pytest, or after an unrelated edit, generate different machines.
 
-What is checked: every invariant of the verifier except the rules about
+What is checked: the user's properties, if any (``--props``), and every invariant of
+the verifier except the rules about
 *programs* rather than the kernel (:data:`PROGRAM_RULES`): a generated program
 may well keep its PU busy for the whole of a short run, which the paper asks
 programmers to avoid ("the total of each process's occupation rate should be
@@ -38,7 +39,7 @@ import importlib
 import time
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
-from typing import Any, Final
+from typing import TYPE_CHECKING, Any, Final
 
 from hypothesis import HealthCheck, Phase, Verbosity, given, seed, settings, target
 
@@ -56,6 +57,9 @@ from yamabico.fuzz.strategies import GenConfig, machines
 from yamabico.kernel import Machine
 from yamabico.trace.events import Event
 from yamabico.verify import IDS, verify
+
+if TYPE_CHECKING:
+    from yamabico.props import Property
 
 #: Invariants about how programs are written, not about the kernel: not failures here.
 PROGRAM_RULES: Final = ("occupancy-under-100",)
@@ -80,6 +84,8 @@ class CampaignConfig:
     gen: GenConfig = field(default_factory=GenConfig)
     invariants: tuple[str, ...] = KERNEL_INVARIANTS
     model: bool = True  # compare every run with the reference model of the whole machine
+    #: User properties (docs/properties.md): one failing is a counterexample too.
+    props: tuple[Property, ...] = ()
 
 
 @dataclass(slots=True)
@@ -104,8 +110,9 @@ def run_example(
     invariants: Sequence[str] = KERNEL_INVARIANTS,
     model: bool = True,
     watchdog_s: float = WATCHDOG_S,
+    props: Sequence[Property] = (),
 ) -> Outcome:
-    """Run one machine in memory and audit it.
+    """Run one machine in memory and audit it (against ``props`` too, if given).
 
     The run has an event budget (``max_events``, else the scenario's, else
     ``CampaignConfig.max_events``) checked at every event: a run that exceeds
@@ -131,7 +138,12 @@ def run_example(
             f"{KERNEL_ERROR}: the kernel raised at seq {at}: {type(exc).__name__}: {exc}"
         )
     failed_audit, why = audit(
-        scenario, sink.events, invariants=invariants, model=model and not failed, busy_us=busy
+        scenario,
+        sink.events,
+        invariants=invariants,
+        model=model and not failed,
+        busy_us=busy,
+        props=props,
     )
     return Outcome(scenario, sink.events, failed + failed_audit, reasons + why)
 
@@ -151,13 +163,14 @@ def audit(
     invariants: Sequence[str] = KERNEL_INVARIANTS,
     model: bool = True,
     busy_us: dict[str, int] | None = None,
+    props: Sequence[Property] = (),
 ) -> tuple[list[str], list[str]]:
     """The audit of one finished run: ``(failed ids, one reason each)``.
 
-    The verifier's invariants first; then, if they all hold, the comparison
-    with the reference model: the events, and the running time the kernel
-    counted (``busy_us``, :func:`kernel_occupancy`) if given. Further checks of
-    a run (users' properties) go here, each adding its ids and reasons.
+    The verifier's invariants and the user's properties first; then, if they
+    all hold, the comparison with the reference model: the events, and the
+    running time the kernel counted (``busy_us``, :func:`kernel_occupancy`) if
+    given. Further checks of a run go here, each adding its ids and reasons.
     """
     failed: list[str] = []
     reasons: list[str] = []
@@ -167,6 +180,13 @@ def audit(
             failed.append(r.id)
             first = f": {r.violations[0]}" if r.violations else ""
             reasons.append(f"{r.id}{first}")
+    if props:
+        from yamabico.props import PropsChecker
+
+        for p in PropsChecker(props).report_after(events).results:
+            if not p.ok:
+                failed.append(p.id)
+                reasons.append(f"{p.id}: {p.violations[0]}" if p.violations else p.id)
     if model and not failed:
         reference = MachineModel(scenario)
         diff = first_difference(observe_machine(events), reference.run())
@@ -297,6 +317,7 @@ def run_campaign(
             max_events=config.max_events,
             invariants=config.invariants,
             model=config.model,
+            props=config.props,
         )
         seen = survey(scenario, outcome.events)
         # Steer towards the boundaries: full pools, long lines on the links.

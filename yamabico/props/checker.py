@@ -1,0 +1,237 @@
+"""Feed a log's records to every property's monitor, in one pass, incrementally.
+
+:class:`PropsChecker` takes kernel events and ``/sim/*`` samples one at a time (or
+as :meth:`~yamabico.trace.reader.LogReader.records` yields them), advances the
+log's clock for the deadlines before each, and hands each record only to the
+monitors that name its topic. A record no property reads costs a dict lookup.
+The same object serves ``verify`` (a whole log), ``record`` (online, event by
+event, with ``on_violation`` to stop the run) and the fuzzer's in-memory audit.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from collections.abc import Callable, Iterable, Iterator, Sequence
+from typing import Any
+
+from yamabico.props import language as L
+from yamabico.props import topics
+from yamabico.props.compiler import referenced_fields
+from yamabico.props.monitors import Monitor
+from yamabico.props.report import Point, Report, Witness
+from yamabico.trace.events import EVENT_TYPES, Event
+
+_TAGS: dict[type, str] = {cls: cls.__struct_config__.tag for cls in EVENT_TYPES}  # type: ignore[misc]
+
+
+class PropsChecker:
+    """Checks properties over a stream of records; :meth:`report` gives the verdicts."""
+
+    def __init__(
+        self,
+        props: Sequence[L.Property],
+        on_violation: Callable[[Witness], None] | None = None,
+    ) -> None:
+        self.monitors = [Monitor(p, on_violation) for p in props]
+        self._by_topic: dict[str, list[Monitor]] = {}
+        for m in self.monitors:
+            for topic in sorted(m.topics):
+                self._by_topic.setdefault(topic, []).append(m)
+        self._index = {topic: _Index(topic, ms) for topic, ms in self._by_topic.items()}
+        self._seen: set[str] = set()
+        fields = {f for p in props for f in referenced_fields(p)}
+        wanted = set(self._by_topic)
+        join = bool(wanted & (topics.MESSAGE_KINDS - {"msg_send"}))
+        pose = any(t == "/sim/pose" and f in topics.POSE_DERIVED for t, f in fields)
+        self.context = topics.Context(join=join, pose_derived=pose)
+        #: Kernel kinds whose field dicts are built (msg_send too, to join later events).
+        self._kinds = {t for t in wanted if t in topics.KERNEL_FIELDS}
+        if join:
+            self._kinds.add("msg_send")
+        #: Event classes :meth:`event` must see: the read ones, ``proc`` (names) and
+        #: ``run_end`` (the end).
+        self._wanted_types = frozenset(
+            cls for cls, kind in _TAGS.items() if kind in self._kinds | {"proc", "run_end"}
+        )
+        #: ``/sim/*`` channels to read from a log (``/sim/world`` for the walls).
+        self.sim_topics = frozenset(
+            {t for t in wanted if t in topics.SIM_FIELDS} | ({"/sim/world"} if pose else set())
+        )
+        self._deadline_monitors = [m for m in self.monitors if m.kind in (L.RESPONSE, L.EXISTENCE)]
+        self._next_deadline: int | None = None
+        self._started = False
+        self.events = 0
+        self.t_end: int | None = None
+        self._last_t = 0
+
+    # -- feeding -----------------------------------------------------------
+
+    def feed(self, records: Iterable[Event | tuple[str, int, Any]]) -> None:
+        """Take kernel events and ``(topic, t_us, obj)`` samples, in log order."""
+        deque(self.tee(records), maxlen=0)
+
+    def tee(self, records: Iterable[Event | tuple[str, int, Any]]) -> Iterator[Event]:
+        """Check ``records`` and pass their kernel events on (to the verifier, in one read).
+
+        An event no property reads is only counted, and looked at for its time when a
+        deadline is due: this loop is where a log's million events go by.
+        """
+        wanted = self._wanted_types
+        event, sample = self.event, self.sample
+        skipped = 0
+        last: Event | None = None
+        for r in records:
+            cls = type(r)
+            if cls is tuple:
+                if last is not None:
+                    self.context.last_seq = last.seq
+                    last = None
+                sample(*r)  # type: ignore[misc]
+                continue
+            if cls in wanted:
+                event(r)  # type: ignore[arg-type]
+                last = None
+            else:
+                nd = self._next_deadline
+                if (nd is not None and r.t > nd) or not self._started:  # type: ignore[union-attr]
+                    event(r)  # type: ignore[arg-type]
+                    last = None
+                else:
+                    skipped += 1
+                    last = r  # type: ignore[assignment]
+            yield r  # type: ignore[misc]
+        self.events += skipped
+        if last is not None:
+            self.context.last_seq = last.seq
+            self._last_t = max(self._last_t, last.t)
+
+    def _start(self, pt: Point) -> None:
+        self._started = True
+        for m in self.monitors:
+            m.start(pt)  # a scope that opens here may set a deadline (some E within T)
+            d = m.next_deadline
+            if d is not None and (self._next_deadline is None or d < self._next_deadline):
+                self._next_deadline = d
+
+    def _expire(self, t: int) -> None:
+        nxt: int | None = None
+        for m in self._deadline_monitors:
+            d = m.next_deadline
+            if d is not None and d < t:
+                m.expire(t)
+                d = m.next_deadline
+            if d is not None and (nxt is None or d < nxt):
+                nxt = d
+        self._next_deadline = nxt
+
+    def _dispatch(self, ms: list[Monitor], topic: str, rec: dict[str, Any], pt: Point) -> None:
+        for m in ms:
+            m.on(topic, rec, pt)
+            d = m.next_deadline
+            if d is not None and (self._next_deadline is None or d < self._next_deadline):
+                self._next_deadline = d
+
+    def event(self, ev: Event) -> None:
+        """One kernel event."""
+        self.events += 1
+        kind = _TAGS[type(ev)]
+        ctx = self.context
+        if kind == "proc":
+            ctx.note_proc(ev)  # type: ignore[arg-type]
+        elif kind == "run_end":
+            self.t_end = ev.t_end  # type: ignore[union-attr]
+        t = ev.t
+        ctx.last_seq = ev.seq
+        wanted = kind in self._kinds
+        if wanted or not self._started:
+            pid = getattr(ev, "pid", None)
+            if pid is None:
+                pid = getattr(ev, "src_pid", None)
+            pt = Point(ev.seq, t, ev.pu, pid)
+            if not self._started:
+                self._start(pt)
+        nd = self._next_deadline
+        if nd is not None and t > nd:
+            self._expire(t)
+        self._last_t = t
+        if not wanted:
+            return
+        rec = ctx.kernel(ev)
+        self._seen.add(kind)
+        index = self._index.get(kind)
+        if index is not None:
+            self._dispatch(index.select(rec), kind, rec, pt)
+
+    def sample(self, topic: str, t_us: int, obj: Any) -> None:
+        """One ``/sim/*`` sample recorded at ``t_us``."""
+        if topic not in self.sim_topics:
+            return
+        ctx = self.context
+        pt = Point(ctx.last_seq, t_us, "sim", None)
+        if not self._started:
+            self._start(pt)
+        nd = self._next_deadline
+        if nd is not None and t_us > nd:
+            self._expire(t_us)
+        self._last_t = t_us
+        rec = ctx.sample(topic, t_us, obj)
+        self._seen.add(topic)
+        index = self._index.get(topic)
+        if index is not None:
+            self._dispatch(index.select(rec), topic, rec, pt)
+
+    def report_after(self, records: Iterable[Event | tuple[str, int, Any]]) -> Report:
+        """Feed ``records``, then :meth:`report`."""
+        self.feed(records)
+        return self.report()
+
+    # -- the end -----------------------------------------------------------
+
+    def report(self, *, complete: bool | None = None, problem: str | None = None) -> Report:
+        """The verdicts; ``complete`` defaults to whether ``run_end`` was seen."""
+        whole = self.t_end is not None if complete is None else complete
+        t_end = self.t_end if self.t_end is not None else self._last_t
+        seen = frozenset(self._seen)
+        results = [m.finish(t_end, whole, seen) for m in self.monitors]
+        if not whole and problem is None:
+            problem = "the log does not end with run_end"
+        return Report(results, self.events, whole, problem)
+
+
+class _Index:
+    """Which monitors of one topic an event can concern, by the values it has.
+
+    A monitor whose every event on the topic requires some ``field = "text"`` (a
+    ``dst_name = "CD"``) is shown only the events with such a value; the others see
+    every event of the topic. The monitors come back in their order, each once.
+    """
+
+    def __init__(self, topic: str, monitors: list[Monitor]) -> None:
+        self.always: list[Monitor] = []
+        self.by_value: dict[tuple[str, str], list[Monitor]] = {}
+        self.order = {id(m): i for i, m in enumerate(monitors)}
+        fields: list[str] = []
+        for m in monitors:
+            keys = [r.key for r in m.roles() if r.topic == topic]
+            if not keys or any(k is None for k in keys):
+                self.always.append(m)
+                continue
+            for key in dict.fromkeys(k for k in keys if k is not None):
+                self.by_value.setdefault(key, []).append(m)
+                if key[0] not in fields:
+                    fields.append(key[0])
+        self.fields = tuple(fields)
+
+    def select(self, rec: dict[str, Any]) -> list[Monitor]:
+        """The monitors to show ``rec``."""
+        found: list[Monitor] = []
+        for f in self.fields:
+            value = rec.get(f)
+            if isinstance(value, str):
+                found.extend(self.by_value.get((f, value), ()))
+        if not found:
+            return self.always
+        if self.always or len(found) > 1:
+            unique = {id(m): m for m in (*self.always, *found)}
+            return sorted(unique.values(), key=lambda m: self.order[id(m)])
+        return found
