@@ -102,10 +102,10 @@ def _reschedule_equal_preempts(self: Machine, pu: ProcessingUnit) -> None:
 
 def _free_without_retry(m: Machine, pu: ProcessingUnit, buf: int) -> None:
     """Free a buffer, but forget that a held message or RCS's backlog waits for it."""
-    from yamabico.trace.events import BufFree
+    from yamabico.trace.records import R_BUF_FREE
 
     pu.pool.give(buf)
-    m.sink.emit(BufFree(seq=m._take(), t=m.now_us, pu=pu.name, buf=buf))
+    m.rec((R_BUF_FREE, m.now_us, pu.name, buf))
 
 
 def _land_without_next(m: Machine, direction: Any, dst_pu: ProcessingUnit, item: Any) -> None:
@@ -214,7 +214,13 @@ def _plant_buffer_ids_recycled(monkeypatch: pytest.MonkeyPatch) -> None:
 
 
 def plant(monkeypatch: pytest.MonkeyPatch, bug: str) -> None:
-    """Plant one kernel bug by name."""
+    """Plant one kernel bug by name, in the general handlers.
+
+    The fast path inlines what these bugs patch, so machines run on the general
+    path here; that both paths give the same events is the differential test's
+    business (tests/kernel/test_fast_path.py).
+    """
+    monkeypatch.setattr(Machine, "FAST_DEFAULT", False)
     if bug == "buffer-not-freed":
         monkeypatch.setitem(calls.HANDLERS, Wait, _wait_without_free)
     elif bug == "send-to-self-accepted":
@@ -308,6 +314,7 @@ def _top_ready_newest_first(self: ProcessingUnit) -> Any:
 
 def plant_fifo_reversed(monkeypatch: pytest.MonkeyPatch) -> None:
     """A bug no invariant sees: equal priorities run newest first (the model sees it)."""
+    monkeypatch.setattr(Machine, "FAST_DEFAULT", False)
     monkeypatch.setattr(ProcessingUnit, "push_ready", _push_ready_newest_first)
     monkeypatch.setattr(ProcessingUnit, "top_ready", _top_ready_newest_first)
 

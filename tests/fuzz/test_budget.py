@@ -118,6 +118,9 @@ def test_recording_a_livelock_is_one_error_and_keeps_the_log(
     assert record_fuzz(text, 0, tmp_path / "sane.mcap").reason == "idle"
     plant(monkeypatch, "equal-priority-preempts")
     two_equal = text.replace("priority = 3", "priority = 1")  # child and low: equal now
-    with pytest.raises(LivelockError, match="did not finish within 201 events"):
+    with pytest.raises(LivelockError, match="did not finish within 201 events") as info:
         record_fuzz(two_equal, 0, tmp_path / "loop.mcap")
-    assert (tmp_path / "loop.mcap").stat().st_size > 0
+    assert not (tmp_path / "loop.mcap").exists()  # not the run that was asked for
+    (part,) = tmp_path.glob("loop.mcap.*.part")  # kept aside, as after any kernel bug
+    assert part.stat().st_size > 0
+    assert str(part) in str(info.value)

@@ -4,9 +4,16 @@ A kernel bug can loop for ever at one virtual instant (an equal priority that
 preempts, a retry that reschedules itself): the machine's own ``max_events`` is
 checked only between two actions, so such a loop never comes back to it, and a
 list sink grows until the host runs out of memory. The sinks here check the
-budget at *every* event, inside an instant too, and stop the run by raising
+budget at *every* event they are handed, and stop the run by raising
 :class:`RunDidNotEnd`; the campaign turns that into a counterexample ("did not
 finish within N events: a livelock?") that shrinks like any other.
+
+The kernel hands its events over in batches (at the end of an action, or every
+few thousand events); a batch is checked event by event, so the run stops at the
+same ``seq`` whatever the batch. An action that never ends is cut into batches
+too: the kernel flushes inside an action once ``RUNAWAY_EVENTS`` records wait
+(``yamabico.kernel.machine``), so such a loop reaches the budget a bounded
+number of events after it, with its memory bounded.
 
 The memory bound counts the bytes the run's trace takes in memory, estimated
 per event (a fixed cost, plus the hex payload of a ``msg_send``): a run of few
@@ -23,14 +30,16 @@ import contextlib
 import signal
 import threading
 from collections.abc import Iterator
-from typing import Final
+from typing import Any, Final
 
 from yamabico.errors import YamabicoError
 from yamabico.trace.events import Event, MsgSend
+from yamabico.trace.records import iter_events
 from yamabico.trace.sink import Sink
 
 EVENT_BYTES: Final = 200  # [bytes] an event struct in memory, its strings included (estimate)
 DEFAULT_MAX_BYTES: Final = 64 * 1024 * 1024  # [bytes] a run's trace in memory
+REFIRE_S: Final = 0.5  # [s of CPU] the watchdog fires again after a swallowed firing
 
 
 class RunDidNotEnd(Exception):
@@ -63,6 +72,12 @@ class BudgetSink:
         self.max_events = max_events
         self.max_bytes = max_bytes
         self.bytes = 0
+
+    def emit_batch(self, seq: int, records: list[Any]) -> None:
+        """Take one of the kernel's batches, checking the budget at each of its events."""
+        emit = self.emit
+        for event in iter_events(seq, records):
+            emit(event)
 
     def emit(self, event: Event) -> None:
         """Append the event, or raise :class:`RunDidNotEnd` when it is over the budget."""
@@ -125,6 +140,9 @@ def watchdog(seconds: float) -> Iterator[None]:
         return
 
     def fire(signum: int, frame: object) -> None:
+        # A handler's exception raised inside a gc callback or a __del__ is only
+        # printed, and the loop goes on: fire again soon until one lands in the run.
+        signal.setitimer(signal.ITIMER_VIRTUAL, REFIRE_S)
         raise RunDidNotEnd(
             f"did not finish within {seconds:g} s of processor time: a livelock that emits "
             "no events?",

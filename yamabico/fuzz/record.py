@@ -41,9 +41,11 @@ def record_fuzz(
             try:
                 reason = machine.run(until, max_events=scenario.max_events)
             except RunDidNotEnd as exc:  # the log so far is kept: it shows the loop
+                # Under its temporary name, as after any kernel bug (trace/writer.py):
+                # it is not the run that was asked for.
                 raise LivelockError(
                     f"the run {exc.what} (at seq {exc.seq}, "
-                    f"t={exc.t_us} us); the log so far is in {path}"
+                    f"t={exc.t_us} us); the log so far is in {writer.part_path}"
                 ) from None
         return Summary(
             path=path,

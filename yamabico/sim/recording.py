@@ -13,7 +13,7 @@ scenario, seed and options give the same bytes.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Protocol
@@ -26,7 +26,7 @@ from yamabico.sim.foxglove import FoxgloveScene
 from yamabico.sim.scenario import Scenario
 from yamabico.trace.events import Event, MsgSend
 from yamabico.trace.foxglove import FoxgloveLog
-from yamabico.trace.sink import Sink
+from yamabico.trace.sink import EventSink
 from yamabico.trace.writer import McapWriter, interrupt_guard
 
 
@@ -58,7 +58,7 @@ class Watch(Protocol):
 class _Watched:
     """The sink and observer of a watched recording: write, then show the watch."""
 
-    def __init__(self, sink: Sink, observer: Observer | None, watch: Watch) -> None:
+    def __init__(self, sink: EventSink, observer: Observer | None, watch: Watch) -> None:
         self.sink, self.observer, self.watch = sink, observer, watch
 
     def emit(self, event: Event) -> None:
@@ -74,7 +74,7 @@ class _Watched:
 class CountingSink:
     """A sink in front of the writer that counts the messages sent."""
 
-    def __init__(self, writer: McapWriter, sink: Sink | None = None) -> None:
+    def __init__(self, writer: McapWriter, sink: EventSink | None = None) -> None:
         """``sink``: where the events go on to (default: ``writer`` itself)."""
         self.writer = writer
         self._emit = (writer if sink is None else sink).emit
@@ -115,13 +115,16 @@ def record(
     on_progress: Callable[[int], None] | None = None,
     foxglove: bool = True,
     watch: Watch | None = None,
+    extra_metadata: Mapping[str, str] | None = None,
 ) -> Summary:
     """Run ``scenario`` with ``seed`` to ``duration_us`` (default: its own), writing ``path``;
     ``foxglove=False`` leaves out the Foxglove channels. ``watch`` sees every event and
-    sample as it is written, and may stop the run."""
+    sample as it is written, and may stop the run. ``extra_metadata`` is added to the
+    log's metadata (a counterexample's schedule)."""
     until = scenario.duration_us if duration_us is None else duration_us
     out = Path(path)
     extra = {"duration_us": str(until), "description": scenario.description}
+    extra.update(extra_metadata or {})
     with McapWriter(
         out,
         scenario_name=scenario.name,

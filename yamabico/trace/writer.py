@@ -18,9 +18,15 @@ so the same run gives the same file.
 
 Crash safety, for the recorder (``yamabico record``):
 
+* The file is written beside its name (``PATH.<random>.part``, see
+  :mod:`yamabico.outputs`) and renamed onto ``PATH`` when it is finished, so no
+  crash leaves half a log under the user's name or replaces their previous one.
 * Hard kill (SIGKILL, the process killed by the OS): every chunk is handed to
   the operating system as soon as it is complete, so the reader gets every event
-  up to the last complete chunk and reports the log incomplete.
+  up to the last complete chunk of the ``.part`` file and reports it incomplete.
+* A writer that is garbage-collected, or still open when the interpreter exits
+  (a script that forgot ``with`` or ``close()``), is finished then, as by
+  :meth:`McapWriter.finish_interrupted`, with a ``RuntimeWarning``.
 * Ctrl-C / SIGTERM: run the machine inside :func:`interrupt_guard` with a
   callback that only *asks* the machine to stop. ``Machine.stop`` sets a flag;
   the kernel stops at an event boundary and emits ``run_end`` with reason
@@ -36,27 +42,35 @@ Crash safety, for the recorder (``yamabico record``):
   which appends ``run_end`` reason ``"interrupted"`` unless one was already
   emitted. A ``KeyboardInterrupt`` raised *inside* :meth:`McapWriter.emit` may
   leave the chunk in progress half-written; then that chunk is dropped and the
-  file ends as after a hard kill (readable, incomplete). :func:`interrupt_guard`
+  ``.part`` file ends as after a hard kill (readable, incomplete). :func:`interrupt_guard`
   exists so that this does not happen. Any other exception (a kernel bug)
-  finishes the file without ``run_end``: readable, reported incomplete.
+  finishes the file without ``run_end`` and leaves it under its ``.part`` name:
+  readable, reported incomplete, and not mistaken for the run that was asked for.
 """
 
 from __future__ import annotations
 
+import atexit
+import contextlib
 import os
 import signal
+import struct
+import warnings
+import weakref
 from collections.abc import Callable, Iterator, Mapping
 from contextlib import contextmanager
 from types import FrameType, TracebackType
 from typing import Any, BinaryIO, Final
 
 import msgspec
+from mcap.records import MessageIndex
 from mcap.writer import LIBRARY_IDENTIFIER, CompressionType, Writer
 
 from yamabico import __version__
-from yamabico.errors import YamabicoError
+from yamabico.outputs import AtomicFile
 from yamabico.trace import events
 from yamabico.trace.events import Event, RunEnd
+from yamabico.trace.records import events as events_of
 
 EVENTS_TOPIC: Final = "/rcs/events"
 EVENTS_SCHEMA_NAME: Final = "yamabico.trace.Event"
@@ -74,6 +88,9 @@ _MESSAGE_OVERHEAD: Final = 31
 _NS_PER_US: Final = 1000
 _U32: Final = 0xFFFFFFFF
 _U64_MAX: Final = 2**64 - 1
+#: A message record's head: opcode 0x05, length, channel id, sequence, log and publish time.
+_MESSAGE_HEAD: Final = struct.Struct("<BQHIQQ").pack
+_MESSAGE_OPCODE: Final = 0x05
 #: The metadata key of the run's start time (ns since the Unix epoch), when it has one.
 START_TIME_KEY: Final = "start_time_ns"
 _RESERVED_KEYS: Final = (
@@ -112,10 +129,10 @@ class McapWriter:
         if clash:
             raise ValueError(f"extra_metadata may not set {', '.join(clash)}")
         self.path = os.fspath(path)
-        try:
-            self._file: BinaryIO = open(self.path, "wb")  # noqa: SIM115 (closed by close())
-        except OSError as exc:
-            raise YamabicoError(f"cannot write {self.path}: {exc.strerror}") from exc
+        # Written beside ``path`` and renamed onto it when finished: a crash never
+        # leaves half a log under the user's name (nor replaces their old one).
+        self._out = AtomicFile(self.path)
+        self._file: BinaryIO = self._out.file
         self._chunk_size = chunk_size
         # The writer's own chunking is disabled (huge chunk_size): this class cuts
         # chunks itself so that it can flush each one to the OS at once.
@@ -146,31 +163,81 @@ class McapWriter:
         self._channel_seq: dict[int, int] = {}
         self._pending = 0  # uncompressed bytes in the chunk in progress
         self._channel_id = self._register(EVENTS_TOPIC, EVENTS_SCHEMA_NAME, events.json_schema())
-        self._encode = msgspec.json.Encoder().encode
-        self._add = self._writer.add_message
+        encoder = msgspec.json.Encoder()
+        self._encode = encoder.encode
+        self._encode_lines = encoder.encode_lines
+        # The mcap Writer's per-message path costs about 2 us a message; messages are
+        # appended to its chunk builder here instead, byte for byte as add_message
+        # would (pinned by the golden logs), and its statistics kept the same way.
+        self._stats = self._writer._Writer__statistics  # type: ignore[attr-defined]
+        self._chunk = self._writer._Writer__chunk_builder  # type: ignore[attr-defined]
         self._emitting = False
         self._closed = False
         self.events_written = 0
         #: The last event emitted, or None.
         self.last_event: Event | None = None
+        _UNFINISHED.add(self)
 
     # -- the kernel's sink ------------------------------------------------
 
     def emit(self, event: Event) -> None:
         """Write one kernel event as one message on ``/rcs/events``."""
         self._emitting = True
-        data = self._encode(event)
         t_ns = event.t * _NS_PER_US + self._origin_ns
         if not 0 <= t_ns <= _U64_MAX:
             # MCAP times are u64; the JSON keeps the true value for the verifier.
             t_ns = 0 if t_ns < 0 else _U64_MAX
-        self._add(self._channel_id, t_ns, data, t_ns, event.seq & _U32)
+        self._append(self._channel_id, t_ns, self._encode(event), event.seq & _U32)
         self.last_event = event
         self.events_written += 1
+        self._emitting = False
+
+    def emit_batch(self, seq: int, records: list[Any]) -> None:
+        """Write a batch of the kernel's records (``yamabico.trace.sink.BatchSink``).
+
+        The batch's events are encoded in one call, as lines (JSON never holds a raw
+        newline), which costs half as much as one call per event.
+        """
+        self._emitting = True
+        batch = events_of(seq, records)
+        lines = self._encode_lines(batch).split(b"\n")
+        append, channel = self._append, self._channel_id
+        origin = self._origin_ns
+        for event, data in zip(batch, lines, strict=False):
+            t_ns = event.t * _NS_PER_US + origin
+            if not 0 <= t_ns <= _U64_MAX:
+                t_ns = 0 if t_ns < 0 else _U64_MAX
+            append(channel, t_ns, data, event.seq & _U32)
+        if batch:
+            self.last_event = batch[-1]
+            self.events_written += len(batch)
+        self._emitting = False
+
+    def _append(self, channel_id: int, t_ns: int, data: bytes, sequence: int) -> None:
+        """Add one message to the chunk in progress, as ``Writer.add_message`` does."""
+        stats = self._stats
+        if stats.message_count == 0 or t_ns < stats.message_start_time:
+            stats.message_start_time = t_ns
+        if t_ns > stats.message_end_time:
+            stats.message_end_time = t_ns
+        stats.channel_message_counts[channel_id] += 1
+        stats.message_count += 1
+        chunk = self._chunk
+        if chunk.num_messages == 0 or t_ns < chunk.message_start_time:
+            chunk.message_start_time = t_ns
+        if t_ns > chunk.message_end_time:
+            chunk.message_end_time = t_ns
+        out = chunk.record_writer._buffer
+        index = chunk.message_indices.get(channel_id)
+        if index is None:
+            index = chunk.message_indices[channel_id] = MessageIndex(channel_id, [])
+        index.records.append((t_ns, out.tell()))
+        chunk.num_messages += 1
+        out.write(_MESSAGE_HEAD(_MESSAGE_OPCODE, 22 + len(data), channel_id, sequence, t_ns, t_ns))
+        out.write(data)
         self._pending += len(data) + _MESSAGE_OVERHEAD
         if self._pending > self._chunk_size:
             self.flush()
-        self._emitting = False
 
     # -- extra channels (the simulator's /sim/* topics) --------------------
 
@@ -192,10 +259,7 @@ class McapWriter:
         t_ns = min(max(t_us * _NS_PER_US + self._origin_ns, 0), _U64_MAX)
         seq = self._channel_seq[channel_id]
         self._channel_seq[channel_id] = seq + 1
-        self._add(channel_id, t_ns, data, t_ns, seq & _U32)
-        self._pending += len(data) + _MESSAGE_OVERHEAD
-        if self._pending > self._chunk_size:
-            self.flush()
+        self._append(channel_id, t_ns, data, seq & _U32)
 
     def _register(self, topic: str, schema_name: str, schema: dict[str, Any]) -> int:
         data = _canonical_json(schema)
@@ -225,10 +289,24 @@ class McapWriter:
         if run_end is not None:
             self.emit(run_end)
         self._closed = True
+        _UNFINISHED.discard(self)
         try:
             self._writer.finish()  # type: ignore[no-untyped-call]
-        finally:
-            self._file.close()
+        except BaseException:
+            self._out.abandon()
+            raise
+        self._out.commit()
+
+    def _abandon(self) -> None:
+        """Close the file without its summary, under its temporary name (see the module)."""
+        self._closed = True
+        _UNFINISHED.discard(self)
+        self._out.abandon()
+
+    @property
+    def part_path(self) -> str:
+        """Where the file is written until it is finished (``PATH.<random>.part``)."""
+        return os.fspath(self._out.part)
 
     def finish_interrupted(self, t_us: int | None = None, *, pu: str | None = None) -> None:
         """End the log with ``run_end`` reason ``"interrupted"`` at ``t_us`` and finish it.
@@ -241,8 +319,7 @@ class McapWriter:
         if self._closed:
             return
         if self._emitting:
-            self._closed = True
-            self._file.close()
+            self._abandon()
             return
         last = self.last_event
         if isinstance(last, RunEnd):
@@ -278,11 +355,53 @@ class McapWriter:
             self.finish_interrupted()
         elif exc_type is not None and self._emitting:
             # An error inside emit: the chunk in progress may be half-written.
-            self._closed = True
-            self._file.close()
+            self._abandon()
+        elif exc_type is not None:
+            # A kernel bug: finish what was recorded, but beside the user's name
+            # (``part_path``), for it is not the run they asked for.
+            self._finish_aside()
         else:
-            # A kernel bug or a normal end: finish what was recorded.
             self.close()
+
+    def _finish_aside(self) -> None:
+        """Write the summary and footer, and leave the file under its temporary name."""
+        if self._closed:
+            return
+        self._closed = True
+        _UNFINISHED.discard(self)
+        try:
+            self._writer.finish()  # type: ignore[no-untyped-call]
+        finally:
+            self._out.abandon()
+
+    def __del__(self) -> None:
+        # A writer dropped without close() (a script that forgot ``with``): finish
+        # the file rather than lose every event, and say so.
+        if not getattr(self, "_closed", True):
+            _finish_forgotten(self)
+
+
+#: Writers not yet finished; at interpreter exit each is finished (see __del__).
+_UNFINISHED: weakref.WeakSet[McapWriter] = weakref.WeakSet()
+
+
+def _finish_forgotten(writer: McapWriter) -> None:
+    """Finish a writer nobody closed, with a warning that says how to avoid it."""
+    warnings.warn(
+        f"McapWriter({writer.path!r}) was never closed; finished it now. "
+        "Use 'with McapWriter(...) as writer:' or call writer.close()",
+        RuntimeWarning,
+        stacklevel=2,
+    )
+    with contextlib.suppress(Exception):
+        writer.finish_interrupted()
+
+
+@atexit.register
+def _finish_all() -> None:
+    for writer in list(_UNFINISHED):
+        if not writer.closed:
+            _finish_forgotten(writer)
 
 
 @contextmanager
