@@ -65,6 +65,13 @@ def _report(console: Console, result: CampaignResult) -> None:
         f"SVC statuses produced: {', '.join(produced) or 'none'}"
         + (f"  never produced: {', '.join(missing)}" if missing else "")
     )
+    from yamabico.fuzz.situations import SITUATIONS
+
+    unseen = cov.situations_never()
+    console.print(
+        f"kernel situations produced: {len(SITUATIONS) - len(unseen)}/{len(SITUATIONS)}"
+        + (f"  never produced: {', '.join(unseen)}" if unseen else "")
+    )
     from yamabico.fuzz.campaign import PROGRAM_RULES
 
     unchecked = [i for i in PROGRAM_RULES if i not in cfg.invariants]
@@ -140,7 +147,7 @@ def _check_out_dir(folder: Path) -> None:
     type=click.IntRange(min=10),
     default=5000,
     show_default=True,
-    help="Event budget of one run.",
+    help="Event budget of one run; a run that exceeds it fails (a livelock?).",
 )
 @click.option(
     "--out",

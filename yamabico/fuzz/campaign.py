@@ -1,14 +1,16 @@
 """A fuzz campaign: generate machines, run them, audit every run, shrink a failure.
 
 Each example is a whole machine (:func:`yamabico.fuzz.strategies.machines`),
-run on the kernel into a :class:`~yamabico.trace.sink.ListSink` and audited in
-memory by :func:`yamabico.verify.verify` (no MCAP on the hot path). A run of
-one PU is also compared, event kind by event kind, with the reference model
-(:mod:`yamabico.fuzz.model`). A kernel exception is a failure too.
+run on the kernel into a :class:`~yamabico.fuzz.budget.BudgetSink` and audited
+in memory (:func:`audit`) by :func:`yamabico.verify.verify` (no MCAP on the hot
+path), then compared, PU by PU and event kind by event kind, with the reference
+model of the whole machine (:mod:`yamabico.fuzz.machine_model`). A kernel
+exception is a failure too, and so is a run that does not end within its event
+budget (:mod:`yamabico.fuzz.budget`).
 
 Determinism (``--seed``): the campaign is one Hypothesis ``@given`` test run
 outside pytest with ``@seed(seed)``, no example database and only the
-``generate`` and ``shrink`` phases, no deadline and no health checks, so no
+``generate``, ``target`` and ``shrink`` phases, no deadline and no health checks, so no
 wall-clock time and no state from earlier runs reaches the choice of examples.
 The same seed gives the same examples, the same first failure and the same
 shrunk counterexample. (``derandomize=True`` would also be deterministic, but
@@ -39,14 +41,21 @@ from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, Final
 
-from hypothesis import HealthCheck, Phase, Verbosity, given, seed, settings
+from hypothesis import HealthCheck, Phase, Verbosity, given, seed, settings, target
 
+from yamabico.fuzz.budget import BudgetSink, RunDidNotEnd, watchdog
 from yamabico.fuzz.coverage import Coverage
-from yamabico.fuzz.model import Observed, OnePuModel, observe
+from yamabico.fuzz.machine_model import (
+    MachineModel,
+    first_difference,
+    observe_machine,
+    occupancy_difference,
+)
 from yamabico.fuzz.scenario import FuzzScenario, build_machine
+from yamabico.fuzz.situations import survey
 from yamabico.fuzz.strategies import GenConfig, machines
+from yamabico.kernel import Machine
 from yamabico.trace.events import Event
-from yamabico.trace.sink import ListSink
 from yamabico.verify import IDS, verify
 
 if TYPE_CHECKING:
@@ -58,7 +67,11 @@ PROGRAM_RULES: Final = ("occupancy-under-100",)
 KERNEL_INVARIANTS: Final = tuple(i for i in IDS if i not in PROGRAM_RULES)
 #: Extra failure ids, besides invariant ids.
 KERNEL_ERROR: Final = "kernel-error"  # the kernel raised: "a kernel bug stops the run loudly"
-MODEL_AGREEMENT: Final = "model-agreement"  # a one-PU run differs from the reference model
+MODEL_AGREEMENT: Final = "model-agreement"  # a run differs from the reference model
+DEFAULT_MAX_EVENTS: Final = 5000  # a run's event budget
+RUN_ENDS: Final = "run-ends"  # the run exceeded its event budget or memory bound: a livelock?
+HELD_ENOUGH: Final = 4  # messages in one link direction: the target stops pushing there
+WATCHDOG_S: Final = 20.0  # [s] of CPU, for a loop that emits no events (never in a sane run)
 
 
 @dataclass(frozen=True, slots=True)
@@ -67,10 +80,10 @@ class CampaignConfig:
 
     examples: int = 200
     seed: int = 0
-    max_events: int = 5000  # per run
+    max_events: int = DEFAULT_MAX_EVENTS  # per run: exceeding it is a failure (RUN_ENDS)
     gen: GenConfig = field(default_factory=GenConfig)
     invariants: tuple[str, ...] = KERNEL_INVARIANTS
-    model: bool = True  # compare one-PU runs with the reference model
+    model: bool = True  # compare every run with the reference model of the whole machine
     #: User properties (docs/properties.md): one failing is a counterexample too.
     props: tuple[Property, ...] = ()
 
@@ -90,43 +103,77 @@ class Outcome:
         return not self.failed
 
 
-def _first_difference(kernel: Observed, model: Observed) -> str | None:
-    for f in dataclasses.fields(Observed):
-        got, want = getattr(kernel, f.name), getattr(model, f.name)
-        if got == want:
-            continue
-        for i, (a, b) in enumerate(zip(got, want, strict=False)):
-            if a != b:
-                return f"{f.name} #{i}: kernel {a}, model {b}"
-        i = min(len(got), len(want))
-        extra = f"kernel {got[i]}" if len(got) > i else f"model {want[i]}"
-        return f"{f.name} #{i}: only the {extra.split()[0]} has it ({extra})"
-    return None
-
-
 def run_example(
     scenario: FuzzScenario,
     *,
     max_events: int | None = None,
     invariants: Sequence[str] = KERNEL_INVARIANTS,
     model: bool = True,
+    watchdog_s: float = WATCHDOG_S,
     props: Sequence[Property] = (),
 ) -> Outcome:
-    """Run one machine in memory and audit it (against ``props`` too, if given)."""
-    sink = ListSink()
+    """Run one machine in memory and audit it (against ``props`` too, if given).
+
+    The run has an event budget (``max_events``, else the scenario's, else
+    ``CampaignConfig.max_events``) checked at every event: a run that exceeds
+    it did not end, and that is a failure (:data:`RUN_ENDS`), not a cut log.
+    """
+    limit = max_events if max_events is not None else scenario.max_events
+    sink = BudgetSink(limit if limit is not None else DEFAULT_MAX_EVENTS)
     failed: list[str] = []
     reasons: list[str] = []
-    limit = max_events if max_events is not None else scenario.max_events
+    busy: dict[str, int] | None = None
     try:
         m = build_machine(scenario, sink=sink)
-        m.run(scenario.until_us, max_events=limit)
+        with watchdog(watchdog_s):
+            m.run(scenario.until_us)  # the sink holds the budget, inside an instant too
+        busy = kernel_occupancy(m)
+    except RunDidNotEnd as exc:
+        where = f" (stopped at seq {exc.seq}, t={exc.t_us} us)" if exc.seq >= 0 else ""
+        return Outcome(scenario, sink.events, [RUN_ENDS], [f"{RUN_ENDS}: {exc.what}{where}"])
     except Exception as exc:  # a kernel bug: the run stops loudly, and that is a finding
         failed.append(KERNEL_ERROR)
         at = sink.events[-1].seq + 1 if sink.events else 0
         reasons.append(
             f"{KERNEL_ERROR}: the kernel raised at seq {at}: {type(exc).__name__}: {exc}"
         )
-    events = sink.events
+    failed_audit, why = audit(
+        scenario,
+        sink.events,
+        invariants=invariants,
+        model=model and not failed,
+        busy_us=busy,
+        props=props,
+    )
+    return Outcome(scenario, sink.events, failed + failed_audit, reasons + why)
+
+
+def kernel_occupancy(m: Machine) -> dict[str, int]:
+    """The running time [us] the kernel counted, per process (``pu/pid``) and per PU."""
+    out = {f"{pu}/{pid}": us for (pu, pid), us in m.process_busy_us().items()}
+    for name, share in m.occupancy().items():
+        out[name] = round(share * max(m.now_us, 1))
+    return out
+
+
+def audit(
+    scenario: FuzzScenario,
+    events: list[Event],
+    *,
+    invariants: Sequence[str] = KERNEL_INVARIANTS,
+    model: bool = True,
+    busy_us: dict[str, int] | None = None,
+    props: Sequence[Property] = (),
+) -> tuple[list[str], list[str]]:
+    """The audit of one finished run: ``(failed ids, one reason each)``.
+
+    The verifier's invariants and the user's properties first; then, if they
+    all hold, the comparison with the reference model: the events, and the
+    running time the kernel counted (``busy_us``, :func:`kernel_occupancy`) if
+    given. Further checks of a run go here, each adding its ids and reasons.
+    """
+    failed: list[str] = []
+    reasons: list[str] = []
     report = verify(events, only=invariants)
     for r in report.invariants:
         if not r.ok:
@@ -140,14 +187,15 @@ def run_example(
             if not p.ok:
                 failed.append(p.id)
                 reasons.append(f"{p.id}: {p.violations[0]}" if p.violations else p.id)
-    if model and not failed and len(scenario.pus) == 1 and not scenario.links:
-        reference = OnePuModel(scenario)
-        if limit is None or len(events) < limit:  # the model has no event budget
-            diff = _first_difference(observe(events), reference.run())
-            if diff is not None:
-                failed.append(MODEL_AGREEMENT)
-                reasons.append(f"{MODEL_AGREEMENT}: {diff}")
-    return Outcome(scenario, events, failed, reasons)
+    if model and not failed:
+        reference = MachineModel(scenario)
+        diff = first_difference(observe_machine(events), reference.run())
+        if diff is None and busy_us is not None:
+            diff = occupancy_difference(busy_us, reference.occupancy())
+        if diff is not None:
+            failed.append(MODEL_AGREEMENT)
+            reasons.append(f"{MODEL_AGREEMENT}: {diff}")
+    return failed, reasons
 
 
 @dataclass(slots=True)
@@ -255,7 +303,7 @@ def run_campaign(
         database=None,
         deadline=None,
         derandomize=False,
-        phases=(Phase.generate, Phase.shrink),
+        phases=(Phase.generate, Phase.target, Phase.shrink),
         suppress_health_check=list(HealthCheck),
         verbosity=Verbosity.quiet,
         report_multiple_bugs=False,
@@ -271,9 +319,14 @@ def run_campaign(
             model=config.model,
             props=config.props,
         )
+        seen = survey(scenario, outcome.events)
+        # Steer towards the boundaries: full pools, long lines on the links.
+        target(seen.peak_pool, label="peak pool use")
+        # Capped: three behind the wire is the corner; longer lines only cost time.
+        target(float(min(seen.most_held, HELD_ENOUGH)), label="messages held in a link")
         if result.found_at is None:
             result.examples += 1
-            coverage.add(outcome.events)
+            coverage.add(outcome.events, seen)
         else:
             result.shrinks += 1
         if not outcome.ok:

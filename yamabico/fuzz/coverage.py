@@ -1,7 +1,8 @@
 """What a campaign exercised: event kinds, SVCs and statuses, invariants put at risk.
 
 A green campaign that never produced a full pool or a preemption has tested
-little; this module says so. An invariant is *at risk* in a run when the run
+little; this module says so, with the kernel situations of
+:mod:`~yamabico.fuzz.situations` no run produced. An invariant is *at risk* in a run when the run
 holds the situation the invariant is about, so that a kernel bug there would
 have shown (the definitions are in :data:`AT_RISK`).
 """
@@ -13,19 +14,11 @@ from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from typing import Final
 
+from yamabico.fuzz.situations import SITUATIONS, Survey, survey
 from yamabico.trace.events import (
-    ACTIVE,
     KINDS,
     STATUSES,
-    WAIT,
-    BufFree,
     Event,
-    MsgReceive,
-    MsgSend,
-    Proc,
-    RunEnd,
-    State,
-    Svc,
 )
 from yamabico.verify import IDS
 
@@ -48,49 +41,20 @@ AT_RISK: Final[dict[str, str]] = {
     "occupancy-under-100": "virtual time advanced",
     "known-addressees": "a process (not RCS) sent a message",
     "hierarchy-acyclic": "a process declared children",
+    "link-carries": "a message was sent to another PU",
+    "held-message-moves": "a buffer was freed on a PU while a message was on a wire to it",
+    "receiver-woken": "a waiting process was woken by a message",
 }
 
 
-def _kind(ev: Event) -> str:
-    tag: str = type(ev).__struct_config__.tag  # type: ignore[assignment]
+def _tag(kind: type) -> str:
+    tag: str = kind.__struct_config__.tag  # type: ignore[attr-defined]
     return tag
 
 
 def at_risk(events: Sequence[Event]) -> set[str]:
     """The invariants one run put at risk (see :data:`AT_RISK`)."""
-    risk: set[str] = set()
-    if not events:
-        return risk
-    risk.update(("log-complete", "seq-gap-free"))
-    active: Counter[str] = Counter()
-    for ev in events:
-        if isinstance(ev, State):
-            risk.add("legal-transitions")
-            if ev.from_ == ACTIVE:
-                active[ev.pu] -= 1
-                if ev.cause == "dispatch" and active[ev.pu] > 0:
-                    risk.update(("single-running", "priority-dispatch"))
-            if ev.to == ACTIVE:
-                active[ev.pu] += 1
-                if ev.from_ == WAIT:
-                    risk.add("no-self-wake")
-            elif ev.to == WAIT:
-                risk.add("wait-by-svc")
-        elif isinstance(ev, MsgSend):
-            risk.add("message-length")
-            if ev.src_pid != 0:
-                risk.add("known-addressees")
-        elif isinstance(ev, MsgReceive):
-            risk.add("exactly-once-delivery")
-        elif isinstance(ev, BufFree):
-            risk.add("buffers-freed")
-        elif isinstance(ev, Proc):
-            risk.update(("pid-range", "no-dynamic-processes"))
-            if ev.children:
-                risk.add("hierarchy-acyclic")
-        elif isinstance(ev, RunEnd) and ev.t_end > 0:
-            risk.add("occupancy-under-100")
-    return risk
+    return survey(None, events).risk
 
 
 @dataclass
@@ -104,19 +68,26 @@ class Coverage:
     svcs: Counter[str] = field(default_factory=Counter)  # SVCs by name
     risked: Counter[str] = field(default_factory=Counter)  # invariant -> runs at risk
     run_ends: Counter[str] = field(default_factory=Counter)  # run_end reasons
+    situations: Counter[str] = field(default_factory=Counter)  # SITUATIONS -> runs
+    peak_pool: float = 0.0  # the highest pool use of any run, a fraction of its size
+    most_held: int = 0  # the most messages a link direction held at once, in any run
 
-    def add(self, events: Sequence[Event]) -> None:
-        """Count one run's events."""
+    def add(self, events: Sequence[Event], seen: Survey | None = None) -> None:
+        """Count one run's events, from what :func:`~yamabico.fuzz.situations.survey`
+        saw in them (surveyed here, without the scenario, when not given)."""
+        if seen is None:
+            seen = survey(None, events)
+        self.situations.update(seen.situations)
+        self.peak_pool = max(self.peak_pool, seen.peak_pool)
+        self.most_held = max(self.most_held, seen.most_held)
         self.runs += 1
         self.events += len(events)
-        self.kinds.update(_kind(ev) for ev in events)
-        for ev in events:
-            if isinstance(ev, Svc):
-                self.statuses[ev.status] += 1
-                self.svcs[ev.svc] += 1
-            elif isinstance(ev, RunEnd):
-                self.run_ends[ev.reason] += 1
-        self.risked.update(at_risk(events))
+        self.kinds.update(_tag(k) for k in seen.kinds)
+        self.statuses.update(seen.statuses)
+        self.svcs.update(seen.svcs)
+        if seen.run_end is not None:
+            self.run_ends[seen.run_end] += 1
+        self.risked.update(seen.risk)
 
     def exercised(self, invariants: Iterable[str] = IDS) -> list[str]:
         """The invariants at risk in at least one run, in report order."""
@@ -133,6 +104,10 @@ class Coverage:
     def kinds_never(self) -> list[str]:
         """Event kinds no run emitted."""
         return [k for k in KINDS if k not in self.kinds]
+
+    def situations_never(self) -> list[str]:
+        """Kernel situations (:data:`~yamabico.fuzz.situations.SITUATIONS`) no run produced."""
+        return [s for s in SITUATIONS if self.situations[s] == 0]
 
     def svcs_never(self) -> list[str]:
         """SVCs no run issued."""

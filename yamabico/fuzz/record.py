@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from yamabico.fuzz.budget import LivelockError, RunDidNotEnd, bounded
 from yamabico.fuzz.scenario import build_machine, parse_scenario
 from yamabico.sim.recording import Summary, counting_sink
 from yamabico.sim.starttime import DEFAULT_START_TIME_NS
@@ -35,9 +36,17 @@ def record_fuzz(
         start_time_ns=DEFAULT_START_TIME_NS,
     ) as writer:
         counting = counting_sink(writer, foxglove=foxglove, start_time_ns=DEFAULT_START_TIME_NS)
-        machine = build_machine(scenario, seed=seed, sink=counting)
+        machine = build_machine(scenario, seed=seed, sink=bounded(counting, scenario.max_events))
         with interrupt_guard(lambda: machine.stop("interrupted")):
-            reason = machine.run(until, max_events=scenario.max_events)
+            try:
+                reason = machine.run(until, max_events=scenario.max_events)
+            except RunDidNotEnd as exc:  # the log so far is kept: it shows the loop
+                # Under its temporary name, as after any kernel bug (trace/writer.py):
+                # it is not the run that was asked for.
+                raise LivelockError(
+                    f"the run {exc.what} (at seq {exc.seq}, "
+                    f"t={exc.t_us} us); the log so far is in {writer.part_path}"
+                ) from None
         return Summary(
             path=path,
             reason=reason,

@@ -42,6 +42,11 @@ Action = Callable[..., None]
 
 _NO_LIMIT = 1 << 62
 
+#: Events one action may emit before the kernel hands them to the sink mid-action.
+#: Far above what the loop's own flush lets wait (``FLUSH_FIELDS``, ~3,000 events),
+#: so only a runaway action is cut into batches there.
+RUNAWAY_EVENTS = 1 << 14
+
 
 class Machine:
     """A deterministic model of RCS on several processing units.
@@ -92,6 +97,10 @@ class Machine:
         self._ext = self._buf.extend
         self._count = 0  # events emitted so far: the seq of the next one
         self._flushed = 0  # events handed to the sink so far
+        # Inside one action too, once RUNAWAY_EVENTS wait: a kernel bug that loops at
+        # one instant never returns to the loop's flush, and the sink (an event budget)
+        # would never see the events nor the memory stop growing.
+        self._flush_cap = RUNAWAY_EVENTS
         self._act = 0  # the next activation stamp (order of becoming active)
         self._next_msg = 1
         self._next_buf = 1
@@ -282,6 +291,7 @@ class Machine:
             return
         seq = self._flushed
         self._flushed = self._count
+        self._flush_cap = self._count + RUNAWAY_EVENTS
         self._buf = []
         self._ext = self._buf.extend
         assert self._sink is not None  # records are only kept when there is a sink
@@ -308,6 +318,8 @@ class Machine:
         self._count += 1
         if self._trace:
             self._ext(fields)
+            if self._count > self._flush_cap:
+                self.flush()  # one action emitting without end: its sink must see it
 
     def new_msg(self) -> int:
         """A fresh message id."""
