@@ -30,12 +30,12 @@ import contextlib
 import signal
 import threading
 from collections.abc import Iterator
-from typing import Any, Final
+from typing import Any, Final, cast
 
 from yamabico.errors import YamabicoError
 from yamabico.trace.events import Event, MsgSend
 from yamabico.trace.records import iter_events
-from yamabico.trace.sink import Sink
+from yamabico.trace.sink import EventSink, Sink
 
 EVENT_BYTES: Final = 200  # [bytes] an event struct in memory, its strings included (estimate)
 DEFAULT_MAX_BYTES: Final = 64 * 1024 * 1024  # [bytes] a run's trace in memory
@@ -117,7 +117,7 @@ class ForwardingBudget:
                 f"did not finish within {self.max_events} events: a livelock?", event.seq, event.t
             )
         self.count += 1
-        self.sink.emit(event)
+        cast(EventSink, self.sink).emit(event)  # every sink given here has emit (a writer)
 
 
 @contextlib.contextmanager
