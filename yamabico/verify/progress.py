@@ -71,11 +71,14 @@ class PoolSeen:
 class Progress:
     """The progress module's own bookkeeping, beside the checker's."""
 
-    __slots__ = ("dirty", "lens", "pools", "waiting", "wire")
+    __slots__ = ("dirs", "dirty", "lens", "pools", "waiting", "wire")
 
     def __init__(self) -> None:
         self.pools: dict[str, PoolSeen] = {}
         self.lens: dict[int, int] = {}  # remote message -> its length, until it is carried
+        # remote message -> the line it was sent on: a link event naming another PU still
+        # moves it on its own line (docs/invariants.md, "believe the log")
+        self.dirs: dict[int, Direction] = {}
         self.waiting: dict[Direction, dict[int, int]] = {}  # sent, not on the wire: msg -> seq
         self.wire: dict[Direction, int] = {}  # messages on the wire (crossing, or held)
         self.dirty: set[Direction] = set()  # directions changed at the current instant
@@ -119,13 +122,14 @@ def _on_msg_send(c: Checker, ev: MsgSend) -> None:
     pr = c.progress
     d = (ev.src_pu, ev.dst_pu)
     pr.lens[ev.msg] = ev.len
+    pr.dirs[ev.msg] = d
     pr.waiting.setdefault(d, {})[ev.msg] = ev.seq
     pr.dirty.add(d)
 
 
 def _on_link_tx(c: Checker, ev: LinkTx) -> None:
     pr = c.progress
-    d = (ev.pu, ev.to_pu)
+    d = pr.dirs.get(ev.msg, (ev.pu, ev.to_pu))
     waiting = pr.waiting.get(d)
     if waiting is not None and waiting.pop(ev.msg, None) is not None:
         pr.wire[d] = pr.wire.get(d, 0) + 1
@@ -134,8 +138,13 @@ def _on_link_tx(c: Checker, ev: LinkTx) -> None:
 
 def _on_link_rx(c: Checker, ev: LinkRx) -> None:
     pr = c.progress
-    d = (ev.from_pu, ev.pu)
-    if pr.lens.pop(ev.msg, None) is not None and pr.wire.get(d, 0) > 0:
+    d = pr.dirs.pop(ev.msg, (ev.from_pu, ev.pu))
+    if pr.lens.pop(ev.msg, None) is None:
+        return
+    waiting = pr.waiting.get(d)
+    if waiting is not None and waiting.pop(ev.msg, None) is not None:
+        pr.dirty.add(d)  # carried with no link_tx: it no longer waits for its line
+    elif pr.wire.get(d, 0) > 0:
         pr.wire[d] -= 1
         pr.dirty.add(d)
 
