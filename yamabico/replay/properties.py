@@ -10,14 +10,14 @@ scope's end). ``/verify/properties`` is a static table of the verdicts.
 
 from __future__ import annotations
 
-from typing import Any, Final
+from typing import Final
 
 import numpy as np
 import rerun as rr
 
 from yamabico.props import Report as PropsReport
 from yamabico.replay.columns import Recorder
-from yamabico.replay.violations import ENTITY, MARKER_COLOR, MARKER_RADIUS_M, Locate
+from yamabico.replay.violations import ENTITY, Locate, finding_columns
 
 TRACKS: Final = "/props"
 SUMMARY_ENTITY: Final = "/verify/properties"
@@ -60,28 +60,7 @@ def log_properties(recorder: Recorder, report: PropsReport, locate: Locate, t0: 
         return 0
     texts = [f"[{name}] {w.trigger.pu}{'' if w.trigger.pid is None else f'/{w.trigger.pid}'}: "
              f"{w.message}" for w, name in rows]  # fmt: skip
-    positions: list[tuple[float, float]] = []
-    labels: list[str] = []
-    lengths: list[int] = []
-    for w, name in rows:
-        where = locate(w.t)
-        if where is None:
-            lengths.append(0)
-        else:
-            positions.append(where)
-            labels.append(name)
-            lengths.append(1)
-    columns: list[Any] = list(rr.TextLog.columns(text=texts, level=["ERROR"] * len(texts)))
-    if positions:
-        n = len(positions)
-        columns += list(
-            rr.Points2D.columns(
-                positions=np.asarray(positions, dtype=np.float32),
-                radii=np.full(n, MARKER_RADIUS_M, dtype=np.float32),
-                colors=np.tile(np.asarray(MARKER_COLOR, dtype=np.uint8), (n, 1)),
-                labels=labels,
-            ).partition(lengths)
-        )
+    columns = finding_columns(texts, [(w.t, name) for w, name in rows], locate)
     recorder.send(ENTITY, [w.t for w, _ in rows], [w.seq for w, _ in rows], columns)
     return len(rows)
 

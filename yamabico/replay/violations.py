@@ -45,25 +45,19 @@ def rows(report: Report) -> list[tuple[Violation, str, str]]:
     return out
 
 
-def log_violations(recorder: Recorder, report: Report, locate: Locate) -> int:
-    """Send the violations and the summary; returns how many rows were sent."""
-    _log_summary(recorder, report)
-    found = rows(report)
-    if not found:
-        return 0
-    texts = [text for _, _, text in found]
-    t_us = [v.t for v, _, _ in found]
-    seq = [v.seq for v, _, _ in found]
+def finding_columns(texts: list[str], found: list[tuple[int, str]], locate: Locate) -> list[Any]:
+    """The columns of findings on ``ENTITY``: a log line each, and a labelled map marker
+    where the robot was at its ``t`` (none where ``locate`` knows no place)."""
     positions: list[tuple[float, float]] = []
     labels: list[str] = []
     lengths: list[int] = []
-    for v, inv_id, _ in found:
-        where = locate(v.t)
+    for t, label in found:
+        where = locate(t)
         if where is None:
             lengths.append(0)
         else:
             positions.append(where)
-            labels.append(inv_id)
+            labels.append(label)
             lengths.append(1)
     columns: list[Any] = list(rr.TextLog.columns(text=texts, level=["ERROR"] * len(texts)))
     if positions:
@@ -76,6 +70,19 @@ def log_violations(recorder: Recorder, report: Report, locate: Locate) -> int:
                 labels=labels,
             ).partition(lengths)
         )
+    return columns
+
+
+def log_violations(recorder: Recorder, report: Report, locate: Locate) -> int:
+    """Send the violations and the summary; returns how many rows were sent."""
+    _log_summary(recorder, report)
+    found = rows(report)
+    if not found:
+        return 0
+    texts = [text for _, _, text in found]
+    t_us = [v.t for v, _, _ in found]
+    seq = [v.seq for v, _, _ in found]
+    columns = finding_columns(texts, [(v.t, inv_id) for v, inv_id, _ in found], locate)
     recorder.send(ENTITY, t_us, seq, columns)
     return len(found)
 
