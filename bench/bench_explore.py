@@ -11,13 +11,24 @@ own report (its model run for more rounds, ``--spin-rounds``, so that pan runs l
 enough to time; its rate per transition hardly depends on them).
 Goal: yamabico >= 10 % of SPIN's transitions per second.
 
-    python bench/bench_explore.py [--rounds R] [--max-runs N]
+Workers: the same dfs (the 3-PU machine, every schedule within ``--workers-k``
+deviations) on 1 and on 2 worker processes (``--workers``), CPU time (this process
+and its workers) and wall time side by side, and schedules per second. On a
+machine shared with others, the wall time of 2 workers tells only how much of the
+second core was free: a control (the same pure-Python loop on 1 and on 2
+processes) is printed beside it, so the speed-up can be read against what the
+machine gave at that moment.
+
+    python bench/bench_explore.py [--rounds R] [--max-runs N] [--workers-k K]
 """
 
 from __future__ import annotations
 
 import argparse
+import functools
+import multiprocessing
 import re
+import resource
 import shutil
 import subprocess
 import tempfile
@@ -28,6 +39,7 @@ from typing import Any
 
 from yamabico.explore import Limits, Target, dfs
 from yamabico.explore.scenario import scenario_target
+from yamabico.fleet import open_engine
 from yamabico.kernel import SVC, Chooser, Context, Machine, Send, Wait
 from yamabico.sim.builtins import load
 from yamabico.trace.sink import ListSink
@@ -55,33 +67,36 @@ init { atomic { run P(0); run P(1); run P(2) } }
 """
 
 
+def _program(ctx: Context) -> Generator[SVC, Any, None]:
+    me = NAMES.index(ctx.pu)
+    for r in range(ctx.params["rounds"]):
+        yield Send((NAMES[(me + 1) % 3], 1), bytes([r]))
+        yield Send((NAMES[(me + 2) % 3], 1), bytes([r]))
+        yield Wait()
+        yield Wait()
+    while True:
+        yield Wait()
+
+
+def _build(rounds: int, sink: ListSink, chooser: Chooser) -> tuple[Machine, int, int | None]:
+    m = Machine(sink=sink)
+    m.chooser = chooser
+    for name in NAMES:
+        m.add_pu(name)
+    for i, a in enumerate(NAMES):
+        for b in NAMES[i + 1 :]:
+            m.add_link(a, b, per_msg_us=300, per_byte_us=0)
+    for name in NAMES:
+        others = [(o, 1) for o in NAMES if o != name]
+        m.add_process(
+            name, 1, name.upper(), _program, priority=1, servers=others, params={"rounds": rounds}
+        )
+    return m, 10_000_000, None
+
+
 def three_pu(rounds: int) -> Target:
-    """The generated 3-PU machine, one process per PU, links between all."""
-
-    def program(ctx: Context) -> Generator[SVC, Any, None]:
-        me = NAMES.index(ctx.pu)
-        for r in range(rounds):
-            yield Send((NAMES[(me + 1) % 3], 1), bytes([r]))
-            yield Send((NAMES[(me + 2) % 3], 1), bytes([r]))
-            yield Wait()
-            yield Wait()
-        while True:
-            yield Wait()
-
-    def build(sink: ListSink, chooser: Chooser) -> tuple[Machine, int, int | None]:
-        m = Machine(sink=sink)
-        m.chooser = chooser
-        for name in NAMES:
-            m.add_pu(name)
-        for i, a in enumerate(NAMES):
-            for b in NAMES[i + 1 :]:
-                m.add_link(a, b, per_msg_us=300, per_byte_us=0)
-        for name in NAMES:
-            others = [(o, 1) for o in NAMES if o != name]
-            m.add_process(name, 1, name.upper(), program, priority=1, servers=others)
-        return m, 10_000_000, None
-
-    return Target("three-pu", build)
+    """The generated 3-PU machine, one process per PU, links between all (picklable)."""
+    return Target("three-pu", functools.partial(_build, rounds))
 
 
 def measure(target: Target, limits: Limits) -> tuple[int, int, int, float, float]:
@@ -90,6 +105,39 @@ def measure(target: Target, limits: Limits) -> tuple[int, int, int, float, float
     stats = dfs(target, limits)
     cpu, wall = time.process_time() - c0, time.perf_counter() - w0
     return stats.runs, len(stats.schedules), stats.transitions, cpu, wall
+
+
+def _children_cpu() -> float:
+    r = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return r.ru_utime + r.ru_stime
+
+
+def on_workers(target: Target, limits: Limits, workers: int) -> tuple[int, int, float, float]:
+    """(runs, schedules, CPU s of this process and its workers, wall s) on ``workers``."""
+    c0, k0, w0 = time.process_time(), _children_cpu(), time.perf_counter()
+    with open_engine(workers) as engine:  # closed here: its workers' CPU is counted
+        stats = dfs(target, limits, engine=engine)
+    cpu = time.process_time() - c0 + _children_cpu() - k0
+    return stats.runs, len(stats.schedules), cpu, time.perf_counter() - w0
+
+
+def _loop(n: int) -> int:
+    total = 0
+    for i in range(n):
+        total += i
+    return total
+
+
+def control(n: int = 10_000_000) -> tuple[float, float]:
+    """Wall s of two pure-Python loops on 1 process, and on 2 at once."""
+    w0 = time.perf_counter()
+    _loop(n)
+    _loop(n)
+    one = time.perf_counter() - w0
+    w0 = time.perf_counter()
+    with multiprocessing.get_context("fork").Pool(2) as pool:
+        pool.map(_loop, [n, n])
+    return one, time.perf_counter() - w0
 
 
 def spin(rounds: int) -> tuple[float, float, str] | None:
@@ -122,6 +170,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--rounds", type=int, default=3, help="rounds of the 3-PU machine")
     ap.add_argument("--max-runs", type=int, default=400, help="runs per exploration")
+    ap.add_argument("--workers-k", type=int, default=2, help="deviations of the workers' dfs")
     ap.add_argument(
         "--spin-rounds", type=int, default=40, help="rounds of SPIN's model (>= 0.2 s of pan)"
     )
@@ -140,6 +189,20 @@ def main() -> None:
         ours, ours_wall = rate, events / wall
         print(f"{name:22} {runs:6} {scheds:9} {events:10,} {rate:13,.0f} "
               f"{events / wall:13,.0f} {scheds / cpu:11,.1f}")  # fmt: skip
+    workers_lim = Limits(max_deviations=args.workers_k, keep_going=True)
+    print(f"\nworkers: dfs of the 3-PU machine, {args.rounds} rounds, K = {args.workers_k}")
+    print(f"{'workers':>7} {'runs':>6} {'schedules':>9} {'CPU s':>7} {'wall s':>7} "
+          f"{'sched/s cpu':>11} {'sched/s wall':>12}")  # fmt: skip
+    base: tuple[float, float] | None = None
+    for n in (1, 2):
+        runs, scheds, cpu, wall = on_workers(three_pu(args.rounds), workers_lim, n)
+        base = base or (cpu, wall)
+        print(f"{n:7} {runs:6} {scheds:9} {cpu:7.2f} {wall:7.2f} {scheds / cpu:11,.1f} "
+              f"{scheds / wall:12,.1f}")  # fmt: skip
+    assert base is not None
+    print(f"2 workers / 1: wall speed-up {base[1] / wall:.2f}x, CPU spent {cpu / base[0]:.2f}x")
+    one, two = control()
+    print(f"control (two pure-Python loops, 1 process vs 2): wall speed-up {one / two:.2f}x")
     got = spin(args.spin_rounds)
     if got is None:
         print("SPIN: not installed (apt-get install -y spin gcc); no ratio")

@@ -62,7 +62,7 @@ def test_a_late_echo_breaks_the_planted_sonar_within_two_deviations(planted: Non
     assert best.failed == ("fault",)
     assert len(best.deviations) == 1
     ((i, _option),) = best.deviations
-    assert best.points[i].label == "sonar echo delay"
+    assert best.labels[i] == "sonar echo delay"
 
 
 def test_without_the_declared_range_nothing_fails(planted: None) -> None:

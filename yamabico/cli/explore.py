@@ -17,7 +17,7 @@ from typing import Any
 
 import click
 
-from yamabico.cli.options import quiet_option
+from yamabico.cli.options import quiet_option, workers_option
 from yamabico.errors import YamabicoError
 
 EXIT_OK = 0
@@ -97,6 +97,7 @@ def _summary(stats: Any, strategy: str, limits: Any) -> dict[str, Any]:
 @click.option("--keep-going", is_flag=True, help="Do not stop at the first failure.")
 @click.option("--force", is_flag=True, help="Replace an existing counterexample file.")
 @click.option("--json", "as_json", is_flag=True, help="Print the summary as JSON.")
+@workers_option
 @quiet_option
 def explore_cmd(
     scenario: str,
@@ -111,6 +112,7 @@ def explore_cmd(
     keep_going: bool,
     force: bool,
     as_json: bool,
+    workers: int | None,
     quiet: bool,
 ) -> None:
     """Explore the schedules and declared faults of SCENARIO (a built-in name or a .toml).
@@ -121,9 +123,11 @@ def explore_cmd(
       yamabico explore maze --strategy random --max-runs 50 --duration 120
       yamabico explore my.toml --max-deviations 1 --keep-going --json
       yamabico explore maze --props walw.props --strategy pct --max-runs 20
+      yamabico explore relay --max-deviations 3 --workers 2
     """
     from yamabico.explore import Limits, dfs, sample, shrink
     from yamabico.explore.scenario import scenario_target, write_counterexample
+    from yamabico.fleet import open_engine
     from yamabico.sim.builtins import resolve
 
     loaded = resolve(scenario)
@@ -140,10 +144,11 @@ def explore_cmd(
         props = load_files(props_files)
     target = scenario_target(loaded, seed, duration_us, props)
     limits = Limits(max_deviations, max_runs, time_limit, keep_going)
-    if strategy == "dfs":
-        stats = dfs(target, limits)
-    else:
-        stats = sample(target, limits, seed=seed, strategy=strategy)
+    with open_engine(workers) as engine:
+        if strategy == "dfs":
+            stats = dfs(target, limits, engine=engine)
+        else:
+            stats = sample(target, limits, seed=seed, strategy=strategy, engine=engine)
     summary = _summary(stats, strategy, limits)
     files = None
     if stats.failures:
@@ -159,7 +164,7 @@ def explore_cmd(
             "detail": best.detail,
             "deviations": [list(d) for d in best.deviations],
             "shrink_runs": tries,
-            "points": [best.points[i].label for i, _ in best.deviations],
+            "points": [best.labels[i] for i, _ in best.deviations],
         }
     if as_json:
         json.dump(summary, sys.stdout, indent=2)

@@ -30,3 +30,13 @@ def force_option(f: F) -> F:
     return click.option(
         "--force", is_flag=True, help="Replace an existing output file (never an input)."
     )(f)
+
+
+def workers_option(f: F) -> F:
+    """``--workers N``: worker processes (default: the machine's cores); same output for any N."""
+    return click.option(
+        "--workers",
+        type=click.IntRange(min=1),
+        default=None,
+        help="Worker processes (default: the machine's cores); the result is the same for any N.",
+    )(f)

@@ -8,7 +8,7 @@ failures shrunk and written as counterexamples. See docs/explore.md.
 
 from __future__ import annotations
 
-from yamabico.explore.run import Outcome, Target, run_once
+from yamabico.explore.run import Outcome, Run, Target, run_once
 from yamabico.explore.search import STRATEGIES, Limits, Stats, dfs, sample
 from yamabico.explore.shrink import shrink
 
@@ -16,6 +16,7 @@ __all__ = [
     "STRATEGIES",
     "Limits",
     "Outcome",
+    "Run",
     "Stats",
     "Target",
     "dfs",

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import sys
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -106,6 +107,43 @@ class Outcome:
         point = self.points[i]
         keys = {point.options[point.pick]} if point.kind == "order" else set()
         return frozenset(keys | footprint_of(self.events[start:end]))
+
+
+@dataclass(frozen=True, slots=True)
+class Run:
+    """What an exploration keeps of one run: plain data, small, picklable.
+
+    A run on a worker process comes back as this (its events stay there); the
+    explorer counts it and a failure is shrunk and written from it.
+    """
+
+    labels: tuple[str, ...]  # the label of each choice point met, in order
+    picks: tuple[int, ...]  # the option taken at each
+    transitions: int  # kernel events
+    reason: str
+    final_state: str
+    failed: tuple[str, ...]
+    detail: str = ""
+    pruned: bool = False
+
+    @classmethod
+    def of(cls, out: Outcome) -> Run:
+        """The record of an outcome (labels interned: a batch of runs pickles small)."""
+        return cls(
+            tuple(sys.intern(p.label) for p in out.points),
+            out.picks,
+            len(out.events),
+            out.reason,
+            out.final_state,
+            out.failed,
+            out.detail,
+            out.pruned,
+        )
+
+    @property
+    def deviations(self) -> tuple[tuple[int, int], ...]:
+        """``(position, option)`` of every choice that is not the default."""
+        return tuple((i, pick) for i, pick in enumerate(self.picks) if pick)
 
 
 def footprint_of(events: Sequence[Event]) -> set[str]:

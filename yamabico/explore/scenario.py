@@ -30,16 +30,27 @@ from yamabico.trace.sink import ListSink
 SOURCE: Final = "yamabico explore"
 
 
+@dataclass(frozen=True, slots=True)
+class ScenarioBuild:
+    """Builds a scenario's machine for a sink and a chooser; plain data, so picklable
+    (a worker process rebuilds the machine from it)."""
+
+    scenario: Scenario
+    seed: int
+    until_us: int
+
+    def __call__(self, sink: ListSink, chooser: Chooser) -> tuple[Machine, int, int | None]:
+        """The machine, its chooser installed; run it until ``until_us``."""
+        built = build(self.scenario, self.seed, sink=sink, chooser=chooser)
+        return built.machine, self.until_us, None
+
+
 def scenario_target(
     scenario: Scenario, seed: int, duration_us: int | None = None, props: Sequence[Any] = ()
 ) -> Target:
     """The machine of a simulator scenario, for the explorer (``props``: checked on each run)."""
     until = scenario.duration_us if duration_us is None else duration_us
-
-    def make(sink: ListSink, chooser: Chooser) -> tuple[Machine, int, int | None]:
-        return build(scenario, seed, sink=sink, chooser=chooser).machine, until, None
-
-    return Target(scenario.name, make, props)
+    return Target(scenario.name, ScenarioBuild(scenario, seed, until), tuple(props))
 
 
 def with_schedule(text: str, deviations: tuple[tuple[int, int], ...]) -> str:

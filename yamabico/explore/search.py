@@ -14,21 +14,39 @@ disjoint: different PUs means different processes, queues and pools.
 seed; ``pct`` (probabilistic concurrency testing) gives each PU a random priority,
 always runs the highest-priority PU first at an ``order`` choice and lowers the
 top priority at ``depth - 1`` random change points.
+
+Each strategy splits its work into units (``yamabico.explore.units``) that an
+engine (``yamabico.fleet``) runs on one worker or several; the results come back
+in the units' order and are counted in that order, so what is found (runs,
+schedules, final states, choice points, the first failure) does not depend on
+the number of workers.
 """
 
 from __future__ import annotations
 
-import random
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, TypeVar
 
-from yamabico.explore.run import Outcome, Target, footprint_of, run_once
-from yamabico.kernel import Choice
-from yamabico.kernel.choice import FAULT, ORDER
+from yamabico.explore.run import Run, Target
+from yamabico.explore.units import DfsUnit, Node, Part, SampleUnit, explore_nodes, sample_runs
+
+if TYPE_CHECKING:
+    from yamabico.fleet import Engine
 
 STRATEGIES = ("dfs", "random", "pct")
+
+U = TypeVar("U")
+R = TypeVar("R")
+
+#: Units per worker in a round of ``dfs``: enough that one long unit leaves the
+#: other workers busy, few enough that each carries many runs.
+UNITS_PER_WORKER = 6
+#: The most runs a ``dfs`` unit makes before it hands its unexplored nodes back.
+MAX_BUDGET = 64
+#: Sampled runs per unit (at most): runs wasted after a first failure stay few.
+SAMPLE_CHUNK = 16
 
 
 @dataclass(slots=True)
@@ -40,31 +58,40 @@ class Stats:
     transitions: int = 0  # kernel events over every run
     schedules: set[tuple[int, ...]] = field(default_factory=set)
     final_states: set[str] = field(default_factory=set)
-    failures: list[Outcome] = field(default_factory=list)
+    failures: list[Run] = field(default_factory=list)
     failing_states: set[str] = field(default_factory=set)
     points: dict[str, int] = field(default_factory=dict)  # label -> times met
     deviated: dict[str, int] = field(default_factory=dict)  # label -> times not default
     reasons: dict[str, int] = field(default_factory=dict)  # run_end reason -> runs
     complete: bool = False  # every schedule within the bound was run
     elapsed_s: float = 0.0
+    units: int = 0  # units of work the engine ran
 
-    def note(self, out: Outcome) -> None:
+    def note(self, run: Run) -> None:
         """Count one run."""
         self.runs += 1
-        self.transitions += len(out.events)
-        if out.pruned:
+        self.transitions += run.transitions
+        if run.pruned:
             self.pruned += 1
             return
-        self.reasons[out.reason] = self.reasons.get(out.reason, 0) + 1
-        self.schedules.add(out.picks)
-        self.final_states.add(out.final_state)
-        for p in out.points:
-            self.points[p.label] = self.points.get(p.label, 0) + 1
-            if p.pick:
-                self.deviated[p.label] = self.deviated.get(p.label, 0) + 1
-        if out.failed:
-            self.failures.append(out)
-            self.failing_states.add(out.final_state)
+        self.reasons[run.reason] = self.reasons.get(run.reason, 0) + 1
+        self.schedules.add(run.picks)
+        self.final_states.add(run.final_state)
+        for label, pick in zip(run.labels, run.picks, strict=True):
+            self.points[label] = self.points.get(label, 0) + 1
+            if pick:
+                self.deviated[label] = self.deviated.get(label, 0) + 1
+        if run.failed:
+            self.failures.append(run)
+            self.failing_states.add(run.final_state)
+
+    def found(self) -> tuple[object, ...]:
+        """Everything found, without the clock: equal for any number of workers."""
+        return (
+            self.runs, self.pruned, self.transitions, self.schedules, self.final_states,
+            self.failures, self.failing_states, self.points, self.deviated, self.reasons,
+            self.complete,
+        )  # fmt: skip
 
 
 @dataclass(frozen=True, slots=True)
@@ -77,132 +104,191 @@ class Limits:
     keep_going: bool = False
 
 
-def _default(choice: Choice, i: int) -> int:
-    return 0
-
-
-def _over(stats: Stats, limits: Limits, t0: float) -> bool:
+def _stops(stats: Stats, limits: Limits) -> bool:
+    """Whether one worker would stop before its next run (the time aside)."""
     if limits.max_runs is not None and stats.runs >= limits.max_runs:
-        return True
-    if limits.time_limit_s is not None and time.monotonic() - t0 >= limits.time_limit_s:
         return True
     return bool(stats.failures) and not limits.keep_going
 
 
-@dataclass(slots=True)
-class _Node:
-    prefix: list[int]
-    sleep: dict[str, frozenset[str]]  # asleep at the prefix's last point: key -> footprint
+def _left(limits: Limits, t0: float) -> float | None:
+    if limits.time_limit_s is None:
+        return None
+    return max(0.0, limits.time_limit_s - (time.monotonic() - t0))
 
 
-class _Sleeper:
-    """Follows one run and keeps its sleep set up to date at every choice point."""
-
-    def __init__(self, node: _Node, reduce: bool) -> None:
-        self.start = len(node.prefix)
-        self.sleeping = dict(node.sleep)
-        self.at: dict[int, dict[str, frozenset[str]]] = {}  # point -> sleep set there
-        self.reduce = reduce
-        self.out_points: list[Any] = []
-        self.sink: Any = None  # the run's ListSink (its events so far)
-
-    def stop(self, i: int, choice: Choice) -> bool:
-        """Called by the recorder at point ``i`` (already recorded): cut it or go on."""
-        if not self.reduce or i < self.start - 1:
-            return False
-        if i >= self.start and i >= 1:  # wake what the stretch since point i-1 touched
-            prev = self.out_points[i - 1]
-            here = footprint_of(self.sink.events[prev.mark : self.out_points[i].mark])
-            if prev.kind == ORDER:
-                here.add(prev.options[prev.pick])
-            self.sleeping = {k: f for k, f in self.sleeping.items() if not f & here}
-        self.at[i] = dict(self.sleeping)
-        return i >= self.start and choice.kind == ORDER and choice.options[0] in self.sleeping
+def _map(engine: Engine | None, fn: Callable[[U], R], units: Sequence[U]) -> Iterator[R]:
+    return map(fn, units) if engine is None else engine.map(fn, units)
 
 
-def dfs(target: Target, limits: Limits, *, reduce: bool = True) -> Stats:
+# A slot of the preorder: a node not explored yet, or runs already made, in order.
+_Slot = Node | list[Run]
+
+
+def dfs(
+    target: Target,
+    limits: Limits,
+    *,
+    reduce: bool = True,
+    engine: Engine | None = None,
+    budget: int | None = None,
+) -> Stats:
     """Every schedule within ``limits.max_deviations`` of the default, depth first.
 
-    ``reduce=False`` is brute force (no sleep sets): the reference of the soundness test.
+    ``reduce=False`` is brute force (no sleep sets): the reference of the soundness
+    test. With an ``engine`` of several workers (or a ``budget``) the tree is cut
+    into units of at most ``budget`` runs each (default: doubling per round up to
+    ``MAX_BUDGET``), explored in rounds; on one worker it is one unit. Either way
+    the runs are counted in the preorder one worker takes, and the result is the
+    same.
     """
-    stats = Stats()
     t0 = time.monotonic()
-    stack = [_Node([], {})]
-    while stack:
-        if _over(stats, limits, t0):
-            stats.elapsed_s = time.monotonic() - t0
-            return stats
-        node = stack.pop()
-        sleeper = _Sleeper(node, reduce)
-        out = run_once(target, node.prefix, _default, sleeper.stop, sleeper)
-        stats.note(out)
-        if sum(1 for p in node.prefix if p) >= limits.max_deviations:
+    workers = 1 if engine is None else engine.workers
+    slots: list[_Slot] = [Node([], {})]
+    stats = Stats()
+    size = budget if budget is not None else (None if workers == 1 else 1)
+    while True:
+        wanted = _wanted(slots, limits)
+        left = _left(limits, t0)
+        if not wanted or left == 0.0:
+            break
+        groups = _groups(wanted, workers * UNITS_PER_WORKER, size)
+        caps = _caps(groups, size, limits)
+        groups = groups[: len(caps)]
+        units = [
+            DfsUnit(target, tuple(n for i, _ in g if isinstance(n := slots[i], Node)), cap,
+                    limits.max_deviations, limits.keep_going, reduce, left)
+            for g, cap in zip(groups, caps, strict=True)
+        ]  # fmt: skip
+        stats.units += len(units)
+        placed: dict[int, Part] = {}
+        for g, parts in zip(groups, _map(engine, explore_nodes, units), strict=True):
+            placed.update(zip((i for i, _ in g), parts, strict=True))
+        slots = _splice(slots, placed)
+        if budget is None and size is not None:
+            size = min(MAX_BUDGET, size * 2)
+    _count(stats, slots, limits)
+    stats.elapsed_s = time.monotonic() - t0
+    return stats
+
+
+def _caps(
+    groups: list[list[tuple[int, int]]], size: int | None, limits: Limits
+) -> list[int | None]:
+    """The runs each unit of a round may make.
+
+    With ``max_runs`` a round makes no more runs in all than one worker still
+    would: a unit past that is not sent (its nodes wait), so the runs made beyond
+    where one worker stops (later subtrees explored while an earlier one turned out
+    to fill the rest) stay below one round's worth.
+    """
+    if limits.max_runs is None:
+        return [size for _ in groups]
+    room = limits.max_runs - groups[0][0][1]
+    caps: list[int | None] = []
+    for g in groups:
+        cap = min(room, limits.max_runs - g[0][1], size if size is not None else room)
+        if cap <= 0:
+            break
+        caps.append(cap)
+        room -= cap
+    return caps
+
+
+def _wanted(slots: list[_Slot], limits: Limits) -> list[tuple[int, int]]:
+    """The nodes one worker would still explore before it stops: (slot, runs before it).
+
+    The runs before a node are a lower bound: a node not explored yet counts one.
+    """
+    wanted: list[tuple[int, int]] = []
+    runs = 0
+    for i, slot in enumerate(slots):
+        if limits.max_runs is not None and runs >= limits.max_runs:
+            break
+        if isinstance(slot, Node):
+            wanted.append((i, runs))
+            runs += 1
             continue
-        children: list[_Node] = []
-        for i in range(len(node.prefix), len(out.points)):
-            children.extend(_branches(out, i, sleeper.at.get(i, {}), reduce))
-        stack.extend(reversed(children))
-    stats.complete = True
-    stats.elapsed_s = time.monotonic() - t0
-    return stats
+        if not limits.keep_going and any(r.failed for r in slot):
+            break  # the first failure: one worker stops there
+        runs += len(slot)
+    return wanted
 
 
-def _branches(
-    out: Outcome, i: int, sleeping: dict[str, frozenset[str]], reduce: bool
-) -> list[_Node]:
-    """The alternatives at point ``i`` of a run that took option 0 there."""
-    point = out.points[i]
-    base = [p.pick for p in out.points[:i]]
-    if point.kind != ORDER or not reduce:
-        return [_Node([*base, j], dict(sleeping)) for j in range(1, len(point.options))]
-    done = dict(sleeping)
-    if not out.pruned or i < len(out.points) - 1:  # option 0 ran here: it sleeps in the others
-        done[point.options[0]] = out.footprint(i)
-    return [
-        _Node([*base, j], {k: f for k, f in done.items() if k != point.options[j]})
-        for j in range(1, len(point.options))
-        if point.options[j] not in sleeping
-    ]
+def _groups(wanted: list[tuple[int, int]], n: int, size: int | None) -> list[list[tuple[int, int]]]:
+    """The first of ``wanted`` cut into at most ``n`` runs of consecutive entries.
+
+    A unit of ``size`` runs explores at most ``size`` nodes: it gets no more (the
+    rest wait for a later round), and the nodes are spread evenly over the units.
+    """
+    if size is None:
+        return [wanted]
+    take = wanted[: n * size]
+    n = max(1, min(n, len(take)))
+    q, r = divmod(len(take), n)
+    out, at = [], 0
+    for k in range(n):
+        step = q + (1 if k < r else 0)
+        out.append(take[at : at + step])
+        at += step
+    return out
 
 
-def sample(target: Target, limits: Limits, *, seed: int, strategy: str) -> Stats:
-    """``random`` or ``pct`` runs under ``seed`` until a limit (``max_runs`` default 100)."""
-    stats = Stats()
+def _splice(slots: list[_Slot], placed: dict[int, Part]) -> list[_Slot]:
+    out: list[_Slot] = []
+    for i, slot in enumerate(slots):
+        if i not in placed:
+            out.append(slot)
+            continue
+        runs, rest = placed[i]
+        if runs:
+            out.append(runs)
+        out.extend(rest)
+    return out
+
+
+def _count(stats: Stats, slots: list[_Slot], limits: Limits) -> None:
+    """Count the runs in preorder up to where one worker stops; complete if nothing is left.
+
+    A node is left unexplored before that point only when the time ran out.
+    """
+    left = any(isinstance(slot, Node) for slot in slots)
+    for slot in slots:
+        if isinstance(slot, Node):
+            continue
+        for run in slot:
+            if _stops(stats, limits):
+                return
+            stats.note(run)
+    stats.complete = not left
+
+
+def sample(
+    target: Target, limits: Limits, *, seed: int, strategy: str, engine: Engine | None = None
+) -> Stats:
+    """``random`` or ``pct`` runs under ``seed`` until a limit (``max_runs`` default 100).
+
+    Run ``i`` draws from its own generator (``units.run_rng``): the runs are the same
+    whichever worker makes them.
+    """
     t0 = time.monotonic()
-    rng = random.Random(seed)
-    runs = limits.max_runs if limits.max_runs is not None else 100
-    while stats.runs < runs and not _over(stats, limits, t0):
-        fallback = _random_fallback(rng) if strategy == "random" else _pct_fallback(rng, limits)
-        stats.note(run_once(target, [], fallback))
+    stats = Stats()
+    total = limits.max_runs if limits.max_runs is not None else 100
+    workers = 1 if engine is None else engine.workers
+    chunk = total if workers == 1 else max(1, min(SAMPLE_CHUNK, -(-total // (workers * 4))))
+    left = _left(limits, t0)
+    units = [
+        SampleUnit(target, strategy, seed, first, min(chunk, total - first),
+                   limits.max_deviations, limits.keep_going, left)
+        for first in range(0, total, chunk)
+    ]  # fmt: skip
+    for runs in _map(engine, sample_runs, units):
+        stats.units += 1
+        for run in runs:
+            if _stops(stats, limits):
+                break
+            stats.note(run)
+        if _stops(stats, limits) or (limits.time_limit_s is not None and _left(limits, t0) == 0):
+            break
     stats.elapsed_s = time.monotonic() - t0
     return stats
-
-
-def _random_fallback(rng: random.Random) -> Callable[[Choice, int], int]:
-    def pick(choice: Choice, i: int) -> int:
-        if choice.kind == FAULT:
-            return 1 if rng.random() < choice.prob else 0
-        return rng.randrange(len(choice.options))
-
-    return pick
-
-
-def _pct_fallback(rng: random.Random, limits: Limits) -> Callable[[Choice, int], int]:
-    prio: dict[str, float] = {}
-    changes = {rng.randrange(200) for _ in range(max(0, limits.max_deviations))}
-    low = [0.0]
-
-    def pick(choice: Choice, i: int) -> int:
-        if choice.kind == FAULT:
-            return 1 if rng.random() < choice.prob else 0
-        if choice.kind != ORDER:
-            return rng.randrange(len(choice.options))
-        for key in choice.options:
-            prio.setdefault(key, 1.0 + rng.random())
-        best = max(range(len(choice.options)), key=lambda j: prio[choice.options[j]])
-        if i in changes:
-            low[0] -= 1.0
-            prio[choice.options[best]] = low[0]
-        return best
-
-    return pick

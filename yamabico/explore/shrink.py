@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from itertools import combinations
 
-from yamabico.explore.run import Outcome, Target, run_once
+from yamabico.explore.run import Run, Target, run_once
 from yamabico.kernel import Choice
 
 MAX_TRIES = 200  # runs a shrink may spend
@@ -31,7 +31,7 @@ def prefix_of(deviations: tuple[tuple[int, int], ...]) -> list[int]:
     return picks
 
 
-def shrink(target: Target, failure: Outcome) -> tuple[Outcome, int]:
+def shrink(target: Target, failure: Run) -> tuple[Run, int]:
     """The failing run with the fewest deviations found from ``failure``; runs spent."""
     best = failure
     tries = 0
@@ -42,7 +42,7 @@ def shrink(target: Target, failure: Outcome) -> tuple[Outcome, int]:
         for size in range(len(devs)):
             for subset in combinations(devs, size):
                 tries += 1
-                out = run_once(target, prefix_of(subset), _default)
+                out = Run.of(run_once(target, prefix_of(subset), _default))
                 if out.failed and len(out.deviations) < len(best.deviations):
                     best, improved = out, True
                     break
