@@ -175,7 +175,7 @@ def main() -> None:
         "--spin-rounds", type=int, default=40, help="rounds of SPIN's model (>= 0.2 s of pan)"
     )
     args = ap.parse_args()
-    limits = Limits(max_deviations=99, max_runs=args.max_runs, keep_going=True)
+    limits = Limits(max_deviations=None, max_runs=args.max_runs, keep_going=True)
     rows = [
         ("relay (10 s)", scenario_target(load("relay"), 0), Limits(2, args.max_runs, None, True)),
         (f"3-PU, {args.rounds} rounds", three_pu(args.rounds), limits),

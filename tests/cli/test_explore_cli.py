@@ -118,3 +118,15 @@ def test_a_property_is_checked_on_every_run(
     ce = json.loads(out)["counterexample"]
     assert ce["failed"] == ["property:local-never-ticks"]
     assert ce["deviations"] == []  # the default schedule already breaks it
+
+
+def test_max_deviations_none_is_no_bound_and_a_bad_bound_is_refused(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    args = ["explore", "relay", "--max-deviations", "none", "--max-runs", "4", "--json"]
+    code, out, _ = run_main(args, capsys)
+    assert code == 0, out
+    s = json.loads(out)
+    assert s["max_deviations"] is None and 1 <= s["runs"] <= 4
+    code, _, err = run_main(["explore", "relay", "--max-deviations", "two"], capsys)
+    assert code == 2 and "--max-deviations" in err

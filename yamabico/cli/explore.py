@@ -24,6 +24,26 @@ EXIT_OK = 0
 EXIT_FAILED = 1
 
 
+class Bound(click.ParamType):  # type: ignore[type-arg]
+    """A number of deviations, or ``none`` for no bound."""
+
+    name = "K|none"
+
+    def convert(self, value: Any, param: click.Parameter | None, ctx: click.Context | None) -> Any:
+        """An int >= 0, or None for ``none``."""
+        if value is None or isinstance(value, int):
+            return value
+        if str(value).strip().lower() == "none":
+            return None
+        try:
+            k = int(value)
+        except ValueError:
+            self.fail(f"{value!r} is not a number of deviations or 'none'", param, ctx)
+        if k < 0:
+            self.fail(f"{k} is below 0", param, ctx)
+        return k
+
+
 def _summary(stats: Any, strategy: str, limits: Any) -> dict[str, Any]:
     rate = stats.transitions / stats.elapsed_s if stats.elapsed_s > 0 else 0.0
     return {
@@ -63,10 +83,11 @@ def _summary(stats: Any, strategy: str, limits: Any) -> dict[str, Any]:
 )
 @click.option(
     "--max-deviations",
-    type=click.IntRange(min=0),
-    default=2,
+    type=Bound(),
+    default="2",
     show_default=True,
-    help="How many choices may differ from the default (dfs; pct: its change points).",
+    help="How many choices may differ from the default, or 'none' (dfs: every schedule, "
+    "with sleep sets; pct: its change points, 2 with none).",
 )
 @click.option("--max-runs", type=click.IntRange(min=1), default=None, help="Stop after N runs.")
 @click.option(
@@ -102,7 +123,7 @@ def _summary(stats: Any, strategy: str, limits: Any) -> dict[str, Any]:
 def explore_cmd(
     scenario: str,
     strategy: str,
-    max_deviations: int,
+    max_deviations: int | None,
     max_runs: int | None,
     time_limit: float | None,
     seed: int,
@@ -190,7 +211,14 @@ def explore_cmd(
 
 
 def _print(s: dict[str, Any]) -> None:
-    bound = f"within {s['max_deviations']} deviation(s)" if s["strategy"] == "dfs" else "sampled"
+    k = s["max_deviations"]
+    bound = (
+        "sampled"
+        if s["strategy"] != "dfs"
+        else "unbounded"
+        if k is None
+        else f"within {k} deviation(s)"
+    )
     done = {
         "everything": "all explored",
         "failure": "stopped at the first failure",

@@ -2,7 +2,8 @@
 
 ``dfs`` is stateless model checking bounded by *deviations* (delay bounding): the
 default schedule first, then every schedule that departs from the default at most
-``K`` times, depth first. At an ``order`` choice, *sleep sets* prune schedules that
+``K`` times, depth first (or every schedule, with no bound). Without a bound, at an
+``order`` choice, *sleep sets* prune schedules that
 only swap independent actions: once the branch that runs PU ``a`` first at a point
 is explored, the branches that run another PU first keep ``a`` asleep for as long
 as what they run touches nothing ``a`` touched (its footprint: PUs and the world);
@@ -98,7 +99,7 @@ class Stats:
 class Limits:
     """When to stop."""
 
-    max_deviations: int = 2
+    max_deviations: int | None = 2  # None: no bound (and sleep sets, see dfs)
     max_runs: int | None = None
     time_limit_s: float | None = None
     keep_going: bool = False
@@ -136,13 +137,21 @@ def dfs(
     """Every schedule within ``limits.max_deviations`` of the default, depth first.
 
     ``reduce=False`` is brute force (no sleep sets): the reference of the soundness
-    test. With an ``engine`` of several workers (or a ``budget``) the tree is cut
+    test. Sleep sets are used only without a bound (``max_deviations=None``): under
+    a bound they lose states (a schedule cut as equivalent to one already explored
+    may need more deviations there than the bound allows, since the order of what
+    follows, by insertion, differs), as Coons, Musuvathi and McKinley show for
+    bounded partial-order reduction ("Bounded partial-order reduction", OOPSLA
+    2013); their fix rests on DPOR's backtracking sets, which this search lacks.
+
+    With an ``engine`` of several workers (or a ``budget``) the tree is cut
     into units of at most ``budget`` runs each (default: doubling per round up to
     ``MAX_BUDGET``), explored in rounds; on one worker it is one unit. Either way
     the runs are counted in the preorder one worker takes, and the result is the
     same.
     """
     t0 = time.monotonic()
+    reduce = reduce and limits.max_deviations is None  # sleep sets lose states under a bound
     workers = 1 if engine is None else engine.workers
     slots: list[_Slot] = [Node([], {})]
     stats = Stats()
@@ -279,7 +288,8 @@ def sample(
     left = _left(limits, t0)
     units = [
         SampleUnit(target, strategy, seed, first, min(chunk, total - first),
-                   limits.max_deviations, limits.keep_going, left)
+                   2 if limits.max_deviations is None else limits.max_deviations,
+                   limits.keep_going, left)
         for first in range(0, total, chunk)
     ]  # fmt: skip
     for runs in _map(engine, sample_runs, units):

@@ -48,7 +48,7 @@ class DfsUnit:
     target: Target
     nodes: tuple[Node, ...]
     budget: int | None  # None: every run of the subtrees
-    max_deviations: int
+    max_deviations: int | None  # None: no bound
     keep_going: bool
     reduce: bool
     time_limit_s: float | None = None
@@ -103,11 +103,13 @@ def branches(out: Outcome, i: int, sleeping: dict[str, frozenset[str]], reduce: 
     ]
 
 
-def expand(target: Target, node: Node, max_deviations: int, reduce: bool) -> tuple[Run, list[Node]]:
+def expand(
+    target: Target, node: Node, max_deviations: int | None, reduce: bool
+) -> tuple[Run, list[Node]]:
     """Run ``node`` and give its children, in the order they are explored."""
     sleeper = Sleeper(node, reduce)
     out = run_once(target, node.prefix, _default, sleeper.stop, sleeper)
-    if node.deviations >= max_deviations:
+    if max_deviations is not None and node.deviations >= max_deviations:
         return Run.of(out), []
     children: list[Node] = []
     for i in range(len(node.prefix), len(out.points)):
@@ -157,7 +159,7 @@ class SampleUnit:
     seed: int
     first: int
     count: int
-    max_deviations: int
+    depth: int  # pct's change points
     keep_going: bool
     time_limit_s: float | None = None
 
@@ -178,7 +180,7 @@ def sample_runs(unit: SampleUnit) -> list[Run]:
         if unit.strategy == "random":
             fallback = random_fallback(rng)
         else:
-            fallback = pct_fallback(rng, unit.max_deviations)
+            fallback = pct_fallback(rng, unit.depth)
         runs.append(Run.of(run_once(unit.target, [], fallback)))
         if runs[-1].failed and not unit.keep_going:
             break
