@@ -6,6 +6,12 @@ prefix a *fallback* decides (the default for ``dfs``, a seeded draw for ``random
 and ``pct``). The recorder notes each choice point taken and where in the event
 list it happened, so that the explorer can compute what each stretch of the run
 touched (its *footprint*: the PUs its events name, and ``world`` for devices).
+
+User properties may talk about the simulator's ``/sim/*`` channels (``/sim/pose``'s
+clearance to the walls, ...): a target that declares the topics its properties
+read is built with an observer that keeps those samples, each placed after the
+kernel events emitted before it, so a property is checked on every explored run
+as it is on a recorded log.
 """
 
 from __future__ import annotations
@@ -17,7 +23,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
-from yamabico.kernel import Choice, Chooser, Machine
+from yamabico.kernel import Choice, Machine
 from yamabico.kernel.choice import WORLD
 from yamabico.trace.events import Event, Fault, MsgReceive, MsgSend, RunEnd, Svc
 from yamabico.trace.sink import ListSink
@@ -32,10 +38,13 @@ class Target:
     """What is explored: a name and a function that builds a machine for a sink."""
 
     name: str
-    #: builds the machine for a sink, its chooser installed: (machine, until_us, max_events)
-    build: Callable[[ListSink, Chooser], tuple[Machine, int, int | None]]
+    #: builds the machine for a sink, its chooser installed: (machine, until_us, max_events);
+    #: with ``sim_topics``, called with a third argument, the simulator's observer
+    build: Callable[..., tuple[Machine, int, int | None]]
     #: user properties (``yamabico.props``) checked on every run beside the invariants
     props: Sequence[Any] = ()
+    #: the ``/sim/*`` channels the properties read (the simulator's samples are kept)
+    sim_topics: frozenset[str] = frozenset()
 
 
 @dataclass(slots=True)
@@ -156,6 +165,40 @@ def footprint_of(events: Sequence[Event]) -> set[str]:
     return out
 
 
+class Samples:
+    """The simulator's observer during an explored run: keeps the samples of ``topics``.
+
+    Each sample is noted with the number of kernel events in the sink before it
+    (the machine is flushed first), so that :func:`records` puts it where a
+    recorded log has it: after the events emitted before it was taken.
+    """
+
+    def __init__(self, topics: frozenset[str], sink: ListSink) -> None:
+        self.topics = topics
+        self.sink = sink
+        self.machine: Machine | None = None
+        self.taken: list[tuple[int, str, int, Any]] = []  # (events before it, topic, t_us, obj)
+
+    def sample(self, topic: str, t_us: int, obj: Any) -> None:
+        """One sample of the simulator."""
+        if topic in self.topics:
+            if self.machine is not None:
+                self.machine.flush()
+            self.taken.append((len(self.sink.events), topic, t_us, obj))
+
+
+def records(events: Sequence[Event], taken: Sequence[tuple[int, str, int, Any]]) -> list[Any]:
+    """The events with the samples among them, in the order of a recorded log."""
+    out: list[Any] = []
+    at = 0
+    for mark, topic, t_us, obj in taken:
+        out.extend(events[at:mark])
+        at = mark
+        out.append((topic, t_us, obj))
+    out.extend(events[at:])
+    return out
+
+
 def run_once(
     target: Target,
     prefix: Sequence[int],
@@ -167,7 +210,12 @@ def run_once(
     sink = ListSink()
     recorder = Recorder(prefix, fallback, sink)
     recorder.stop = stop
-    machine, until_us, max_events = target.build(sink, recorder)
+    samples = Samples(target.sim_topics, sink) if target.sim_topics and target.props else None
+    if samples is None:
+        machine, until_us, max_events = target.build(sink, recorder)
+    else:
+        machine, until_us, max_events = target.build(sink, recorder, samples)
+        samples.machine = machine
     recorder.machine = machine
     if follower is not None:  # sees the points and events as the run goes
         follower.out_points = recorder.points
@@ -185,7 +233,9 @@ def run_once(
     if target.props:
         from yamabico.props import check
 
-        held = check(sink.events, target.props)
+        machine.flush()
+        held = check(sink.events if samples is None else records(sink.events, samples.taken),
+                     target.props)  # fmt: skip
         failed.extend(f"property:{name}" for name in held.failed)
     faults = [e for e in sink.events if type(e) is Fault and INJECTED not in e.error]
     if faults:

@@ -23,6 +23,7 @@ from yamabico.errors import YamabicoError
 from yamabico.explore.run import Target
 from yamabico.kernel import Chooser, Machine
 from yamabico.sim.build import build
+from yamabico.sim.channels import Observer
 from yamabico.sim.recording import record
 from yamabico.sim.scenario import Scenario, load_text
 from yamabico.trace.sink import ListSink
@@ -39,9 +40,11 @@ class ScenarioBuild:
     seed: int
     until_us: int
 
-    def __call__(self, sink: ListSink, chooser: Chooser) -> tuple[Machine, int, int | None]:
-        """The machine, its chooser installed; run it until ``until_us``."""
-        built = build(self.scenario, self.seed, sink=sink, chooser=chooser)
+    def __call__(
+        self, sink: ListSink, chooser: Chooser, observer: Observer | None = None
+    ) -> tuple[Machine, int, int | None]:
+        """The machine, its chooser (and the simulator's observer) installed."""
+        built = build(self.scenario, self.seed, sink=sink, chooser=chooser, observer=observer)
         return built.machine, self.until_us, None
 
 
@@ -50,7 +53,12 @@ def scenario_target(
 ) -> Target:
     """The machine of a simulator scenario, for the explorer (``props``: checked on each run)."""
     until = scenario.duration_us if duration_us is None else duration_us
-    return Target(scenario.name, ScenarioBuild(scenario, seed, until), tuple(props))
+    topics: frozenset[str] = frozenset()
+    if props:
+        from yamabico.props import PropsChecker
+
+        topics = frozenset(PropsChecker(list(props)).sim_topics)
+    return Target(scenario.name, ScenarioBuild(scenario, seed, until), tuple(props), topics)
 
 
 def with_schedule(text: str, deviations: tuple[tuple[int, int], ...]) -> str:
