@@ -18,10 +18,15 @@ from typing import Any
 import click
 
 from yamabico.cli.options import quiet_option, workers_option
+from yamabico.cli.record import _fuzz_scenario_text
 from yamabico.errors import YamabicoError
 
 EXIT_OK = 0
 EXIT_FAILED = 1
+_REPLAYS = (
+    "{} replays a schedule ([explore] schedule): explore the scenario it came "
+    "from, or remove the [explore] table"
+)
 
 
 class Bound(click.ParamType):  # type: ignore[type-arg]
@@ -138,6 +143,8 @@ def explore_cmd(
 ) -> None:
     """Explore the schedules and declared faults of SCENARIO (a built-in name or a .toml).
 
+    SCENARIO may also be a generated machine (a .toml that yamabico fuzz wrote).
+
     \b
     Examples:
       yamabico explore relay
@@ -151,19 +158,24 @@ def explore_cmd(
     from yamabico.fleet import open_engine
     from yamabico.sim.builtins import resolve
 
-    loaded = resolve(scenario)
-    if loaded.schedule is not None:
-        raise YamabicoError(
-            f"{scenario} replays a schedule ([explore] schedule): explore the scenario it came "
-            "from, or remove the [explore] table"
-        )
+    fuzz_text = _fuzz_scenario_text(scenario)
     duration_us = None if duration is None else round(duration * 1_000_000)
     props: list[Any] = []
     if props_files:
         from yamabico.cli.propcheck import load_files
 
         props = load_files(props_files)
-    target = scenario_target(loaded, seed, duration_us, props)
+    if fuzz_text is not None:
+        from yamabico.explore.fuzzform import fuzz_target, has_schedule
+
+        if has_schedule(fuzz_text):
+            raise YamabicoError(_REPLAYS.format(scenario))
+        target = fuzz_target(fuzz_text, seed, duration_us, props)
+    else:
+        loaded = resolve(scenario)
+        if loaded.schedule is not None:
+            raise YamabicoError(_REPLAYS.format(scenario))
+        target = scenario_target(loaded, seed, duration_us, props)
     limits = Limits(max_deviations, max_runs, time_limit, keep_going)
     with open_engine(workers) as engine:
         if strategy == "dfs":
@@ -174,10 +186,18 @@ def explore_cmd(
     files = None
     if stats.failures:
         best, tries = shrink(target, stats.failures[0])
-        files = write_counterexample(
-            loaded, seed, best.deviations, out_dir,
-            failed=best.failed, duration_us=duration_us, force=force,
-        )  # fmt: skip
+        if fuzz_text is not None:
+            from yamabico.explore.fuzzform import write_fuzz_counterexample
+
+            files = write_fuzz_counterexample(
+                fuzz_text, seed, best.deviations, out_dir,
+                failed=best.failed, duration_us=duration_us, force=force,
+            )  # fmt: skip
+        else:
+            files = write_counterexample(
+                loaded, seed, best.deviations, out_dir,
+                failed=best.failed, duration_us=duration_us, force=force,
+            )  # fmt: skip
         summary["counterexample"] = {
             "log": str(files.log),
             "scenario": str(files.scenario),

@@ -1,0 +1,83 @@
+"""``yamabico explore`` takes a generated machine (a fuzz-form ``.toml``) as its target.
+
+The machine: A on PU a and B on PU b each send once to R on PU c, over lines of
+equal latency, so both messages land at the same instant; a property planted with
+the assumption that R hears A first. The default schedule passes it; one ``order``
+choice breaks it, and the counterexample is a fuzz-form ``.toml`` with the schedule
+and a log recorded under it.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from tests.cli.test_explore_cli import run_main
+from yamabico.explore import Limits, dfs
+from yamabico.explore.fuzzform import fuzz_target
+from yamabico.fuzz.ops import OpSend, OpWait
+from yamabico.fuzz.scenario import FuzzScenario, LinkSpec, ProcessSpec, PuSpec, to_toml
+from yamabico.props import parse
+from yamabico.trace.reader import open_log
+
+A_FIRST = """# id: a-first
+until msg_receive {dst_name = "R" and src_name = "A"}:
+  no msg_receive {dst_name = "R" and src_name = "B"}
+"""
+
+
+def two_senders() -> str:
+    """The fuzz-form text of the machine."""
+    machine = FuzzScenario(
+        pus=(PuSpec("a"), PuSpec("b"), PuSpec("c")),
+        links=(LinkSpec("a", "c", 500, 0), LinkSpec("b", "c", 500, 0)),
+        processes=(
+            ProcessSpec("c", 1, "R", 5, ops=(OpWait(), OpWait())),
+            ProcessSpec("a", 1, "A", 5, servers=(("c", 1),), ops=(OpSend(("c", 1), 1, 1),)),
+            ProcessSpec("b", 1, "B", 5, servers=(("c", 1),), ops=(OpSend(("c", 1), 1, 2),)),
+        ),
+        name="two-senders",
+        until_us=100_000,
+    )
+    return to_toml(machine)
+
+
+def test_a_generated_machine_is_explored_and_its_race_found() -> None:
+    target = fuzz_target(two_senders(), 0, props=parse(A_FIRST))
+    default = dfs(target, Limits(max_deviations=0))
+    assert default.runs == 1 and not default.failures  # the default: A's first
+    found = dfs(target, Limits(max_deviations=1))
+    assert found.failures
+    first = found.failures[0]
+    assert first.failed == ("property:a-first",)
+    ((i, _option),) = first.deviations  # one tie between the PUs taken otherwise
+    assert first.labels[i].startswith("order ")
+
+
+def test_explore_writes_a_fuzz_form_counterexample(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    scenario = tmp_path / "two-senders.toml"
+    scenario.write_text(two_senders(), encoding="utf-8")
+    props = tmp_path / "a-first.props"
+    props.write_text(A_FIRST, encoding="utf-8")
+    out_dir = tmp_path / "ce"
+    args = ["explore", str(scenario), "--props", str(props), "--out", str(out_dir), "--json"]
+    code, out, _ = run_main([*args, "--max-deviations", "0"], capsys)
+    assert code == 0, out  # the default schedule passes
+    code, out, _ = run_main([*args, "--max-deviations", "1"], capsys)
+    assert code == 1, out
+    ce = json.loads(out)["counterexample"]
+    assert ce["failed"] == ["property:a-first"] and len(ce["deviations"]) == 1
+    toml = Path(ce["scenario"]).read_text(encoding="utf-8")
+    assert 'form = "fuzz-1"' in toml and "[explore]\nschedule = " in toml
+    # the log holds the failing schedule: verify with the property finds it there
+    code, out, _ = run_main(["verify", ce["log"], "--props", str(props)], capsys)
+    assert code == 1 and "a-first" in out
+    with open_log(ce["log"]) as log:
+        assert log.metadata["schedule"] == json.dumps(ce["deviations"])
+    # exploring the counterexample itself is refused: it replays a schedule
+    code, _, err = run_main(["explore", ce["scenario"]], capsys)
+    assert code == 2 and "[explore]" in err
