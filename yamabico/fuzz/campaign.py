@@ -51,6 +51,7 @@ from yamabico.fuzz.machine_model import (
     observe_machine,
     occupancy_difference,
 )
+from yamabico.fuzz.reduce import reduce
 from yamabico.fuzz.scenario import FuzzScenario, build_machine
 from yamabico.fuzz.situations import survey
 from yamabico.fuzz.strategies import GenConfig, machines
@@ -268,6 +269,24 @@ def _no_local_constants() -> Iterator[None]:
         cache.cache.clear()
 
 
+def _reduced(failure: Outcome, config: CampaignConfig) -> tuple[Outcome, int]:
+    """The shrunk failure with what it does not need removed (:mod:`yamabico.fuzz.reduce`)."""
+
+    def rerun(scenario: FuzzScenario) -> Outcome:
+        return run_example(
+            scenario,
+            max_events=config.max_events,
+            invariants=config.invariants,
+            model=config.model,
+            props=config.props,
+        )
+
+    smaller, runs = reduce(failure.scenario, failure.failed, lambda s: rerun(s).failed)
+    if smaller == failure.scenario:
+        return failure, runs
+    return rerun(smaller), runs + 1
+
+
 class _Found(Exception):
     """Raised inside the Hypothesis test when a run fails (so that it shrinks)."""
 
@@ -339,6 +358,9 @@ def run_campaign(
 
     with _no_local_constants(), contextlib.suppress(_Found):
         campaign()  # the shrunk failure is in result.failure
+    if result.failure is not None:
+        result.failure, runs = _reduced(result.failure, config)
+        result.shrinks += runs
     result.elapsed_s = time.perf_counter() - start
     progress()
     return result
