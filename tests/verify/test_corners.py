@@ -167,11 +167,6 @@ def test_a_link_tx_to_the_wrong_pu_is_reported_once(base: list[Event]) -> None:
     assert_only(verify(replace(base, i, to_pu="C")), {"exactly-once-delivery": [i]})
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="open: link-carries judges a free link at the instant's close, before the "
-    "link_rx that shows the message was carried; it reports the missing link_tx a second time",
-)
 def test_a_link_rx_with_no_link_tx_is_reported_once_and_carries_the_message(
     base: list[Event],
 ) -> None:

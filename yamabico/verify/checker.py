@@ -292,6 +292,8 @@ class Checker:
             hierarchy.check(self)
             if complete and end is not None:
                 progress.check_end(self, idle=end.reason == "idle")
+            else:
+                progress.judge_suspects(self)  # a cut log: what its closed instants left
         results = []
         for i, name in enumerate(inv.IDS):
             r = InvariantResult(name, self.stored[i], self.counts[i])

@@ -26,6 +26,15 @@ S'`` and ``n + 1 <= n'``, a buffer for the message fits, whatever the size of a
 buffer's descriptor. When several messages are held for one PU, the kernel may
 land them in an order the trace cannot show (the order they arrived), so only
 a PU all of whose held messages fit is judged.
+
+A free wire with a message waiting is *suspected* at the end of the instant and
+*judged* at the next link event on that line (a ``link_tx`` or ``link_rx`` of the
+same direction, at a later instant) or at the end of the log. If that event is the
+``link_rx`` of the suspected message itself, the message was carried after all (its
+``link_tx`` is missing, which ``exactly-once-delivery`` reports): the suspicion is
+dropped, so one fault is reported once. Any other link event on the line, or none
+before the end, confirms it: the violation keeps the seq and time of the instant
+that left the link idle.
 """
 
 from __future__ import annotations
@@ -71,7 +80,7 @@ class PoolSeen:
 class Progress:
     """The progress module's own bookkeeping, beside the checker's."""
 
-    __slots__ = ("dirs", "dirty", "lens", "pools", "waiting", "wire")
+    __slots__ = ("dirs", "dirty", "lens", "pools", "suspects", "waiting", "wire")
 
     def __init__(self) -> None:
         self.pools: dict[str, PoolSeen] = {}
@@ -82,6 +91,9 @@ class Progress:
         self.waiting: dict[Direction, dict[int, int]] = {}  # sent, not on the wire: msg -> seq
         self.wire: dict[Direction, int] = {}  # messages on the wire (crossing, or held)
         self.dirty: set[Direction] = set()  # directions changed at the current instant
+        # directions left idle with a message waiting, judged at the line's next link
+        # event: direction -> (the waiting message, its msg_send seq, the instant [us])
+        self.suspects: dict[Direction, tuple[int, int, int]] = {}
 
     def pool(self, pu: str) -> PoolSeen:
         """The record of ``pu``'s pool, made on first sight."""
@@ -130,6 +142,8 @@ def _on_msg_send(c: Checker, ev: MsgSend) -> None:
 def _on_link_tx(c: Checker, ev: LinkTx) -> None:
     pr = c.progress
     d = pr.dirs.get(ev.msg, (ev.pu, ev.to_pu))
+    if d in pr.suspects:
+        _judge(c, d)
     waiting = pr.waiting.get(d)
     if waiting is not None and waiting.pop(ev.msg, None) is not None:
         pr.wire[d] = pr.wire.get(d, 0) + 1
@@ -139,6 +153,12 @@ def _on_link_tx(c: Checker, ev: LinkTx) -> None:
 def _on_link_rx(c: Checker, ev: LinkRx) -> None:
     pr = c.progress
     d = pr.dirs.pop(ev.msg, (ev.from_pu, ev.pu))
+    suspect = pr.suspects.get(d)
+    if suspect is not None:
+        if suspect[0] == ev.msg and ev.msg in pr.waiting.get(d, {}):
+            del pr.suspects[d]  # carried after all, with no link_tx: reported elsewhere
+        else:
+            _judge(c, d)
     if pr.lens.pop(ev.msg, None) is None:
         return
     waiting = pr.waiting.get(d)
@@ -179,22 +199,34 @@ def register(c: Checker) -> None:
 
 
 def close_instant(c: Checker, t0: int) -> None:
-    """After instant ``t0``: no message waits for a link whose wire carries nothing."""
+    """After instant ``t0``: suspect every link left idle with a message waiting."""
     pr = c.progress
     for d in sorted(pr.dirty):
         waiting = pr.waiting.get(d)
-        if waiting and pr.wire.get(d, 0) == 0:
+        if waiting and pr.wire.get(d, 0) == 0 and d not in pr.suspects:
             msg, seq = next(iter(waiting.items()))
-            c.fail(
-                inv.LINK_CARRIES,
-                seq,
-                t0,
-                d[0],
-                None,
-                f"message {msg} waits for the link from {d[0]} to {d[1]}, whose wire carries "
-                f"nothing after t={t0} us: a free link must take the head of its line",
-            )
+            pr.suspects[d] = (msg, seq, t0)
     pr.dirty.clear()
+
+
+def _judge(c: Checker, d: Direction) -> None:
+    """The line ``d`` moved on, or the log ended, without carrying its suspect: report it."""
+    msg, seq, t0 = c.progress.suspects.pop(d)
+    c.fail(
+        inv.LINK_CARRIES,
+        seq,
+        t0,
+        d[0],
+        None,
+        f"message {msg} waits for the link from {d[0]} to {d[1]}, whose wire carries "
+        f"nothing after t={t0} us: a free link must take the head of its line",
+    )
+
+
+def judge_suspects(c: Checker) -> None:
+    """At the end of any log: every link still suspected did not carry its message."""
+    for d in sorted(c.progress.suspects):
+        _judge(c, d)
 
 
 def check_end(c: Checker, idle: bool) -> None:
@@ -204,6 +236,7 @@ def check_end(c: Checker, idle: bool) -> None:
         return
     if c.progress.dirty:
         close_instant(c, c.now)
+    judge_suspects(c)
     # Between two instants wait-by-svc judges a waiting process given a message; the
     # instant the run ends in has no next one, so it is judged here.
     for p, at in c.suspects:
