@@ -190,3 +190,20 @@ def test_a_log_cut_anywhere_fails_only_log_complete(events: list[Event], pick: i
     # The end checks judge only what had settled before the last recorded instant.
     cut = events[: 1 + pick % (len(events) - 1)]
     assert verify(cut).failed == ["log-complete"]
+
+
+@SETTINGS
+@given(valid_traces(), st.integers(0, 10**6))
+def test_a_link_rx_with_no_link_tx_is_reported_once(events: list[Event], pick: int) -> None:
+    # The message is carried after all: exactly-once-delivery reports the missing
+    # link_tx at the link_rx, and link-carries, which suspected the idle link, does not.
+    carried = {getattr(e, "msg", None) for e in events if kind(e) == "link_rx"}
+    hits = _indices(events, "link_tx", lambda e: _field(e, "msg") in carried)
+    if not hits:
+        return
+    tx = hits[pick % len(hits)]
+    mutated = delete(events, tx)
+    msg = _field(events[tx], "msg")
+    rx = next(i for i in _indices(mutated, "link_rx") if _field(mutated[i], "msg") == msg)
+    got = {r.id: [v.seq for v in r.violations] for r in verify(mutated).invariants if r.count}
+    assert got == {"exactly-once-delivery": [rx]}, got
