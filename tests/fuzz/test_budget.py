@@ -124,3 +124,30 @@ def test_recording_a_livelock_is_one_error_and_keeps_the_log(
     (part,) = tmp_path.glob("loop.mcap.*.part")  # kept aside, as after any kernel bug
     assert part.stat().st_size > 0
     assert str(part) in str(info.value)
+
+
+def test_the_budget_on_records_stops_where_the_budget_on_events_stops() -> None:
+    from yamabico.fuzz.scenario import build_machine
+
+    scenario = ping_pong()
+    whole = ListSink()
+    build_machine(scenario, sink=whole).run(scenario.until_us)
+    batches = list(whole.batches())
+    events = whole.events
+    for limit in (1, 7, len(events) // 2, len(events) - 1):
+        on_records, on_events = BudgetSink(limit), BudgetSink(limit)
+        with pytest.raises(RunDidNotEnd) as got:
+            for seq, records in batches:
+                on_records.emit_batch(seq, list(records))
+        with pytest.raises(RunDidNotEnd) as want:
+            for e in events:
+                on_events.emit(e)
+        assert (got.value.seq, got.value.t_us) == (want.value.seq, want.value.t_us) == (
+            limit,
+            events[limit].t,
+        )
+        assert on_records.events == on_events.events == events[:limit]
+    roomy = BudgetSink(len(events))  # the repaired budget: every event fits
+    for seq, records in batches:
+        roomy.emit_batch(seq, list(records))
+    assert roomy.events == events

@@ -34,7 +34,8 @@ from typing import Any, Final, cast
 
 from yamabico.errors import YamabicoError
 from yamabico.trace.events import Event, MsgSend
-from yamabico.trace.records import iter_events
+from yamabico.trace.records import R_MSG_SEND, WIDTH
+from yamabico.trace.records import events as build_events
 from yamabico.trace.sink import EventSink, Sink
 
 EVENT_BYTES: Final = 200  # [bytes] an event struct in memory, its strings included (estimate)
@@ -63,41 +64,81 @@ class LivelockError(YamabicoError):
 
 
 class BudgetSink:
-    """Keep the events in memory (as ``ListSink``), within a budget checked at every event."""
+    """Keep the kernel's batches in memory (as ``ListSink``), within a budget checked at
+    every event.
 
-    __slots__ = ("bytes", "events", "max_bytes", "max_events")
+    The budget is counted on the compact records (``yamabico.trace.records``), with
+    no event built: ``events`` builds the Structs once, when first read, and
+    ``batches()`` gives the records for readers that need no Structs (the campaign's
+    comparison with the reference model).
+    """
+
+    __slots__ = ("_batches", "_built", "_events", "bytes", "count", "max_bytes", "max_events")
 
     def __init__(self, max_events: int, max_bytes: int = DEFAULT_MAX_BYTES) -> None:
-        self.events: list[Event] = []
+        self._batches: list[tuple[int, list[Any]]] = []
+        self._events: list[Event] = []
+        self._built = 0  # batches already built into _events
         self.max_events = max_events
         self.max_bytes = max_bytes
         self.bytes = 0
+        self.count = 0  # events kept
 
     def emit_batch(self, seq: int, records: list[Any]) -> None:
         """Take one of the kernel's batches, checking the budget at each of its events."""
-        emit = self.emit
-        for event in iter_events(seq, records):
-            emit(event)
+        width = WIDTH
+        n, size = self.count, self.bytes
+        limit, cap = self.max_events, self.max_bytes
+        first = n
+        i, end = 0, len(records)
+        while i < end:
+            code = records[i]
+            # the hex payload of a msg_send: two characters a byte
+            size += EVENT_BYTES + 2 * len(records[i + 7]) if code == R_MSG_SEND else EVENT_BYTES
+            if n >= limit or size > cap:
+                if i:
+                    self._batches.append((seq, records[:i]))
+                self.count, self.bytes = n, size
+                self._over(seq + n - first, records[i + 1])
+            n += 1
+            i += width[code]
+        self.count, self.bytes = n, size
+        self._batches.append((seq, records))
 
     def emit(self, event: Event) -> None:
         """Append the event, or raise :class:`RunDidNotEnd` when it is over the budget."""
-        size = EVENT_BYTES + len(event.data) if type(event) is MsgSend else EVENT_BYTES
-        self.bytes += size
-        events = self.events
-        if len(events) >= self.max_events:
-            raise RunDidNotEnd(
-                f"did not finish within {self.max_events} events: a livelock?",
-                event.seq,
-                event.t,
-            )
-        if self.bytes > self.max_bytes:
-            raise RunDidNotEnd(
-                f"its trace grew past {self.max_bytes} bytes in memory "
-                f"at {len(events)} events: a livelock?",
-                event.seq,
-                event.t,
-            )
+        events = self.events  # the batches so far come first
+        self.bytes += EVENT_BYTES + len(event.data) if type(event) is MsgSend else EVENT_BYTES
+        if self.count >= self.max_events or self.bytes > self.max_bytes:
+            self._over(event.seq, event.t)
         events.append(event)
+        self.count += 1
+
+    def _over(self, seq: int, t: int) -> None:
+        if self.count >= self.max_events:
+            what = f"did not finish within {self.max_events} events: a livelock?"
+        else:
+            what = (
+                f"its trace grew past {self.max_bytes} bytes in memory "
+                f"at {self.count} events: a livelock?"
+            )
+        raise RunDidNotEnd(what, seq, t)
+
+    @property
+    def events(self) -> list[Event]:
+        """Every event kept, in ``seq`` order, as Structs (built once; the same list)."""
+        batches = self._batches
+        if self._built < len(batches):
+            add = self._events.extend
+            for seq, records in batches[self._built :]:
+                add(build_events(seq, records))
+            self._built = len(batches)
+        return self._events
+
+    def batches(self) -> list[tuple[int, list[Any]]]:
+        """The kernel's batches kept, as ``(first seq, records)`` (not events given to
+        :meth:`emit`)."""
+        return self._batches
 
 
 class ForwardingBudget:

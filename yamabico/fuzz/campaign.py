@@ -51,6 +51,7 @@ from yamabico.fuzz.machine_model import (
     observe_machine,
     occupancy_difference,
 )
+from yamabico.fuzz.observed import observe_records
 from yamabico.fuzz.scenario import FuzzScenario, build_machine
 from yamabico.fuzz.situations import survey
 from yamabico.fuzz.strategies import GenConfig, machines
@@ -144,6 +145,7 @@ def run_example(
         model=model and not failed,
         busy_us=busy,
         props=props,
+        batches=sink.batches(),
     )
     return Outcome(scenario, sink.events, failed + failed_audit, reasons + why)
 
@@ -164,6 +166,7 @@ def audit(
     model: bool = True,
     busy_us: dict[str, int] | None = None,
     props: Sequence[Property] = (),
+    batches: Sequence[tuple[int, list[Any]]] | None = None,
 ) -> tuple[list[str], list[str]]:
     """The audit of one finished run: ``(failed ids, one reason each)``.
 
@@ -171,6 +174,8 @@ def audit(
     all hold, the comparison with the reference model: the events, and the
     running time the kernel counted (``busy_us``, :func:`kernel_occupancy`) if
     given. Further checks of a run go here, each adding its ids and reasons.
+    ``batches``, the kernel's records of the same run if kept, spare the comparison
+    the reading of ``events``.
     """
     failed: list[str] = []
     reasons: list[str] = []
@@ -189,7 +194,8 @@ def audit(
                 reasons.append(f"{p.id}: {p.violations[0]}" if p.violations else p.id)
     if model and not failed:
         reference = MachineModel(scenario)
-        diff = first_difference(observe_machine(events), reference.run())
+        seen = observe_records(batches) if batches is not None else observe_machine(events)
+        diff = first_difference(seen, reference.run())
         if diff is None and busy_us is not None:
             diff = occupancy_difference(busy_us, reference.occupancy())
         if diff is not None:

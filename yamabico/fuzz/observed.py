@@ -1,6 +1,7 @@
 """What a run did, per PU and kind by kind: the part the reference model predicts.
 
-:func:`observe_machine` reads it from a kernel trace;
+:func:`observe_machine` reads it from a kernel trace (:func:`observe_records`
+from the kernel's compact records, with no event built);
 :class:`~yamabico.fuzz.machine_model.MachineModel` builds it by running the
 machine's rules; :func:`first_difference` names the first event where the two
 disagree. Observations are kept per PU: events of one PU at one instant come in
@@ -11,8 +12,11 @@ from __future__ import annotations
 
 from collections.abc import Iterable
 from dataclasses import dataclass, field, fields
+from typing import Any
 
+from yamabico.trace import records as rec
 from yamabico.trace.events import (
+    OK,
     BufAlloc,
     BufFree,
     Event,
@@ -70,6 +74,59 @@ def observe_machine(events: Iterable[Event]) -> dict[str, PuObserved]:
             o.links.append(("rx", e.t, e.msg, e.from_pu))
         elif isinstance(e, Fault):
             o.faults.append((e.t, e.pid))
+    return out
+
+
+def observe_records(batches: Iterable[tuple[int, list[Any]]]) -> dict[str, PuObserved]:
+    """The per-PU observations of a run, read from the kernel's batches of records.
+
+    The same as ``observe_machine`` over the events the records stand for
+    (``yamabico.trace.records`` gives each record's layout), without building them.
+    """
+    out: dict[str, PuObserved] = {}
+    buf_msg: dict[int, int] = {}
+    width = rec.WIDTH
+    for _seq, r in batches:
+        i, end = 0, len(r)
+        while i < end:
+            code = r[i]
+            pu = r[i + 2]
+            o = out.get(pu)
+            if o is None:
+                o = out[pu] = PuObserved()
+            t = r[i + 1]
+            if code == rec.R_STATE:
+                o.states.append((t, r[i + 3], r[i + 4], r[i + 5], r[i + 6]))
+            elif code == rec.R_WAIT:
+                o.svcs.append((t, r[i + 3], "wait", OK))
+            elif code == rec.R_SEND:
+                o.svcs.append((t, r[i + 3], "send", r[i + 7]))
+            elif code == rec.R_MSG_SEND:
+                o.sends.append((t, r[i + 3], r[i + 4], r[i + 5], r[i + 6], r[i + 7].hex()))
+            elif code == rec.R_MSG_DELIVER:
+                o.delivers.append((t, r[i + 3], r[i + 4]))
+            elif code == rec.R_MSG_RECEIVE:
+                o.receives.append((t, r[i + 3], r[i + 4]))
+            elif code == rec.R_BUF_ALLOC:
+                buf_msg[r[i + 3]] = r[i + 5]
+                o.buffers.append(("alloc", t, r[i + 5]))
+            elif code == rec.R_BUF_FREE:
+                o.buffers.append(("free", t, buf_msg.get(r[i + 3], -1)))
+            elif code == rec.R_COMPUTE:
+                o.svcs.append((t, r[i + 3], "compute", r[i + 5]))
+            elif code == rec.R_SEND_TO:
+                o.svcs.append((t, r[i + 3], "send", r[i + 8]))
+            elif code == rec.R_ALARM:
+                o.svcs.append((t, r[i + 3], "alarm", r[i + 6]))
+            elif code == rec.R_SVC:
+                o.svcs.append((t, r[i + 3], r[i + 4], r[i + 6]))
+            elif code == rec.R_LINK_TX:
+                o.links.append(("tx", t, r[i + 3], r[i + 5]))
+            elif code == rec.R_LINK_RX:
+                o.links.append(("rx", t, r[i + 3], r[i + 5]))
+            elif code == rec.R_FAULT:
+                o.faults.append((t, r[i + 3]))
+            i += width[code]
     return out
 
 
