@@ -142,9 +142,13 @@ def test_the_budget_on_records_stops_where_the_budget_on_events_stops() -> None:
         with pytest.raises(RunDidNotEnd) as want:
             for e in events:
                 on_events.emit(e)
-        assert (got.value.seq, got.value.t_us) == (want.value.seq, want.value.t_us) == (
-            limit,
-            events[limit].t,
+        assert (
+            (got.value.seq, got.value.t_us)
+            == (want.value.seq, want.value.t_us)
+            == (
+                limit,
+                events[limit].t,
+            )
         )
         assert on_records.events == on_events.events == events[:limit]
     roomy = BudgetSink(len(events))  # the repaired budget: every event fits

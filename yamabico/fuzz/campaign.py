@@ -54,6 +54,7 @@ from yamabico.fuzz.machine_model import (
 from yamabico.fuzz.observed import observe_records
 from yamabico.fuzz.scenario import FuzzScenario, build_machine
 from yamabico.fuzz.situations import survey
+from yamabico.fuzz.situations_records import survey_records
 from yamabico.fuzz.strategies import GenConfig, machines
 from yamabico.kernel import Machine
 from yamabico.trace.events import Event
@@ -97,6 +98,8 @@ class Outcome:
     events: list[Event]
     failed: list[str]  # ids of failed invariants, KERNEL_ERROR, MODEL_AGREEMENT
     reasons: list[str]  # one sentence per failure, with the seq where it shows
+    #: The kernel's batches of records the events were built from (None: not kept).
+    batches: list[tuple[int, list[Any]]] | None = None
 
     @property
     def ok(self) -> bool:
@@ -131,7 +134,8 @@ def run_example(
         busy = kernel_occupancy(m)
     except RunDidNotEnd as exc:
         where = f" (stopped at seq {exc.seq}, t={exc.t_us} us)" if exc.seq >= 0 else ""
-        return Outcome(scenario, sink.events, [RUN_ENDS], [f"{RUN_ENDS}: {exc.what}{where}"])
+        why = [f"{RUN_ENDS}: {exc.what}{where}"]
+        return Outcome(scenario, sink.events, [RUN_ENDS], why, sink.batches())
     except Exception as exc:  # a kernel bug: the run stops loudly, and that is a finding
         failed.append(KERNEL_ERROR)
         at = sink.events[-1].seq + 1 if sink.events else 0
@@ -147,7 +151,7 @@ def run_example(
         props=props,
         batches=sink.batches(),
     )
-    return Outcome(scenario, sink.events, failed + failed_audit, reasons + why)
+    return Outcome(scenario, sink.events, failed + failed_audit, reasons + why, sink.batches())
 
 
 def kernel_occupancy(m: Machine) -> dict[str, int]:
@@ -325,7 +329,10 @@ def run_campaign(
             model=config.model,
             props=config.props,
         )
-        seen = survey(scenario, outcome.events)
+        if outcome.batches is not None:
+            seen = survey_records(scenario, outcome.batches)
+        else:
+            seen = survey(scenario, outcome.events)
         # Steer towards the boundaries: full pools, long lines on the links.
         target(seen.peak_pool, label="peak pool use")
         # Capped: three behind the wire is the corner; longer lines only cost time.

@@ -86,6 +86,15 @@ def observe_records(batches: Iterable[tuple[int, list[Any]]]) -> dict[str, PuObs
     out: dict[str, PuObserved] = {}
     buf_msg: dict[int, int] = {}
     width = rec.WIDTH
+    r_state, r_wait, r_send, r_msg_send = rec.R_STATE, rec.R_WAIT, rec.R_SEND, rec.R_MSG_SEND
+    r_deliver, r_receive, r_alloc, r_free = (
+        rec.R_MSG_DELIVER,
+        rec.R_MSG_RECEIVE,
+        rec.R_BUF_ALLOC,
+        rec.R_BUF_FREE,
+    )
+    r_compute, r_send_to, r_alarm, r_svc = rec.R_COMPUTE, rec.R_SEND_TO, rec.R_ALARM, rec.R_SVC
+    r_tx, r_rx, r_fault = rec.R_LINK_TX, rec.R_LINK_RX, rec.R_FAULT
     for _seq, r in batches:
         i, end = 0, len(r)
         while i < end:
@@ -95,36 +104,36 @@ def observe_records(batches: Iterable[tuple[int, list[Any]]]) -> dict[str, PuObs
             if o is None:
                 o = out[pu] = PuObserved()
             t = r[i + 1]
-            if code == rec.R_STATE:
+            if code == r_state:
                 o.states.append((t, r[i + 3], r[i + 4], r[i + 5], r[i + 6]))
-            elif code == rec.R_WAIT:
+            elif code == r_wait:
                 o.svcs.append((t, r[i + 3], "wait", OK))
-            elif code == rec.R_SEND:
+            elif code == r_send:
                 o.svcs.append((t, r[i + 3], "send", r[i + 7]))
-            elif code == rec.R_MSG_SEND:
+            elif code == r_msg_send:
                 o.sends.append((t, r[i + 3], r[i + 4], r[i + 5], r[i + 6], r[i + 7].hex()))
-            elif code == rec.R_MSG_DELIVER:
+            elif code == r_deliver:
                 o.delivers.append((t, r[i + 3], r[i + 4]))
-            elif code == rec.R_MSG_RECEIVE:
+            elif code == r_receive:
                 o.receives.append((t, r[i + 3], r[i + 4]))
-            elif code == rec.R_BUF_ALLOC:
+            elif code == r_alloc:
                 buf_msg[r[i + 3]] = r[i + 5]
                 o.buffers.append(("alloc", t, r[i + 5]))
-            elif code == rec.R_BUF_FREE:
+            elif code == r_free:
                 o.buffers.append(("free", t, buf_msg.get(r[i + 3], -1)))
-            elif code == rec.R_COMPUTE:
+            elif code == r_compute:
                 o.svcs.append((t, r[i + 3], "compute", r[i + 5]))
-            elif code == rec.R_SEND_TO:
+            elif code == r_send_to:
                 o.svcs.append((t, r[i + 3], "send", r[i + 8]))
-            elif code == rec.R_ALARM:
+            elif code == r_alarm:
                 o.svcs.append((t, r[i + 3], "alarm", r[i + 6]))
-            elif code == rec.R_SVC:
+            elif code == r_svc:
                 o.svcs.append((t, r[i + 3], r[i + 4], r[i + 6]))
-            elif code == rec.R_LINK_TX:
+            elif code == r_tx:
                 o.links.append(("tx", t, r[i + 3], r[i + 5]))
-            elif code == rec.R_LINK_RX:
+            elif code == r_rx:
                 o.links.append(("rx", t, r[i + 3], r[i + 5]))
-            elif code == rec.R_FAULT:
+            elif code == r_fault:
                 o.faults.append((t, r[i + 3]))
             i += width[code]
     return out

@@ -69,6 +69,27 @@ class Survey:
     run_end: str | None = None  # the run_end reason
 
 
+Latency = dict[tuple[str, str], tuple[int, int]]
+Known = dict[tuple[str, int], set[tuple[str, int]]]
+
+
+def machine_facts(
+    scenario: FuzzScenario | None,
+) -> tuple[dict[str, int], Latency, Known, dict[tuple[str, int], int]]:
+    """What the scenario tells a survey and the trace does not: each PU's pool size, each
+    link direction's latencies, each process's known addressees and its priority."""
+    pus = scenario.pus if scenario is not None else ()
+    links = scenario.links if scenario is not None else ()
+    procs = scenario.processes if scenario is not None else ()
+    capacity = {pu.name: pu.pool_bytes for pu in pus}
+    latency: Latency = {}
+    for lk in links:
+        latency[(lk.a, lk.b)] = latency[(lk.b, lk.a)] = (lk.per_msg_us, lk.per_byte_us)
+    known = {p.address: set(p.children) | set(p.servers) for p in procs}
+    priority = {p.address: p.priority for p in procs}
+    return capacity, latency, known, priority
+
+
 def survey(scenario: FuzzScenario | None, events: Sequence[Event]) -> Survey:
     """The situations, measures and risks of one run of ``scenario``, in one pass.
 
@@ -82,15 +103,7 @@ def survey(scenario: FuzzScenario | None, events: Sequence[Event]) -> Survey:
     statuses, svcs = out.statuses, out.svcs
     if events:
         risk.update(("log-complete", "seq-gap-free"))
-    pus = scenario.pus if scenario is not None else ()
-    links = scenario.links if scenario is not None else ()
-    procs = scenario.processes if scenario is not None else ()
-    capacity = {pu.name: pu.pool_bytes for pu in pus}
-    latency: dict[tuple[str, str], tuple[int, int]] = {}
-    for lk in links:
-        latency[(lk.a, lk.b)] = latency[(lk.b, lk.a)] = (lk.per_msg_us, lk.per_byte_us)
-    known = {p.address: set(p.children) | set(p.servers) for p in procs}
-    priority = {p.address: p.priority for p in procs}
+    capacity, latency, known, priority = machine_facts(scenario)
     active: Counter[str] = Counter()  # pu -> active processes
     ready: Counter[tuple[str, int]] = Counter()  # (pu, priority) -> active processes
     used: Counter[str] = Counter()
