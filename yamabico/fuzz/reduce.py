@@ -5,8 +5,8 @@ process's place in them also decides its pid and what the others address, so
 the shrinker can stop at a local minimum with a process too many (one that only
 sleeps, or runs nothing at all). This pass works on the machine itself: it tries
 the machine without one process (and without every reference to it: children,
-servers, job commands), then without one job command, then without one op, and keeps a smaller machine when it
-fails *the same way* (the same failure ids). It is greedy and deterministic (the
+servers, job commands), then without one job command, then without one op, and
+keeps a smaller machine when it fails *the same way* (the same failure ids). It is greedy and deterministic (the
 same counterexample gives the same result) and bounded by ``max_runs`` re-runs.
 """
 
@@ -43,7 +43,7 @@ def without_op(scenario: FuzzScenario, i: int, k: int) -> FuzzScenario:
     """``scenario`` with the ``k``-th op of its ``i``-th process deleted."""
     p: ProcessSpec = scenario.processes[i]
     q = dataclasses.replace(p, ops=p.ops[:k] + p.ops[k + 1 :])
-    procs = scenario.processes[:i] + (q,) + scenario.processes[i + 1 :]
+    procs = (*scenario.processes[:i], q, *scenario.processes[i + 1 :])
     return dataclasses.replace(scenario, processes=procs)
 
 
