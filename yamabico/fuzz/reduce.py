@@ -6,8 +6,9 @@ the shrinker can stop at a local minimum with a process too many (one that only
 sleeps, or runs nothing at all). This pass works on the machine itself: it tries
 the machine without one process (and without every reference to it: children,
 servers, job commands), then without one job command, then without one op, and
-keeps a smaller machine when it fails *the same way* (the same failure ids). It is greedy and deterministic (the
-same counterexample gives the same result) and bounded by ``max_runs`` re-runs.
+keeps a smaller machine when it fails *the same way* (the same failure ids). It
+is greedy and deterministic (the same counterexample gives the same result) and
+bounded by ``max_runs`` re-runs.
 """
 
 from __future__ import annotations
