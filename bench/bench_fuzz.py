@@ -6,9 +6,14 @@ up to four processes on up to four PUs. Measured in one run, CPU time
 
 1. the whole campaign on one core (generate, run, audit, compare with the model);
 2. the same campaign's parts on the same machines: Hypothesis generation alone
-   (drawing the compact descriptions and decoding them), the kernel alone
-   (ListSink), the audit alone (verifier and reference model);
-3. two campaigns at once on the two cores (seeds S and S+1), added up.
+   (drawing the compact descriptions and decoding them), the kernel alone (into
+   the campaign's BudgetSink, which keeps the records), building the event Structs
+   once (for the verifier), the audit alone (the verifier on the events, the
+   reference model compared on the records), the survey of situations (records);
+3. two campaigns at once on the two cores (seeds S and S+1), added up;
+4. side by side on the same runs, interleaved: what the campaign reads from the
+   kernel's records (the model's observations, the survey of situations) against
+   the same read from the event Structs (as before the campaign read records).
 
 Goal: >= 1,000 examples/s on 2 cores.
 
@@ -19,15 +24,19 @@ from __future__ import annotations
 
 import argparse
 import multiprocessing
+import os
 import time
 
 from hypothesis import HealthCheck, Phase, given, seed, settings
 
+from yamabico.fuzz.budget import BudgetSink
 from yamabico.fuzz.campaign import CampaignConfig, audit, run_campaign
+from yamabico.fuzz.observed import observe_machine, observe_records
 from yamabico.fuzz.scenario import FuzzScenario, build_machine
+from yamabico.fuzz.situations import survey
+from yamabico.fuzz.situations_records import survey_records
 from yamabico.fuzz.strategies import GenConfig, machines
 from yamabico.trace.events import Event, Svc
-from yamabico.trace.sink import ListSink
 
 GOAL_EXAMPLES_PER_S = 1000
 MAX_EVENTS = 100_000  # a run's budget: programs of 70 instructions take a few thousand events
@@ -81,17 +90,24 @@ def main() -> None:
     n, events, wall, cpu = campaign((a.examples, a.seed, a.ops))
 
     scenarios, g_wall, g_cpu = generate(gen_config(a.ops), a.examples, a.seed)
-    runs: list[list[Event]] = []
+    sinks: list[BudgetSink] = []
     t0, c0 = time.perf_counter(), time.process_time()
     for s in scenarios:
-        sink = ListSink()
-        build_machine(s, sink=sink).run(s.until_us, max_events=MAX_EVENTS)
-        runs.append(sink.events)
+        sink = BudgetSink(MAX_EVENTS)
+        build_machine(s, sink=sink).run(s.until_us)
+        sinks.append(sink)
     k_wall, k_cpu = time.perf_counter() - t0, time.process_time() - c0
     t0, c0 = time.perf_counter(), time.process_time()
-    for s, evs in zip(scenarios, runs, strict=True):
-        audit(s, evs)
+    runs: list[list[Event]] = [sink.events for sink in sinks]
+    e_wall, e_cpu = time.perf_counter() - t0, time.process_time() - c0
+    t0, c0 = time.perf_counter(), time.process_time()
+    for s, sink in zip(scenarios, sinks, strict=True):
+        audit(s, sink.events, batches=sink.batches())
     a_wall, a_cpu = time.perf_counter() - t0, time.process_time() - c0
+    t0, c0 = time.perf_counter(), time.process_time()
+    for s, sink in zip(scenarios, sinks, strict=True):
+        survey_records(s, sink.batches())
+    s_wall, s_cpu = time.perf_counter() - t0, time.process_time() - c0
     n_events = sum(len(r) for r in runs)
     n_svcs = sum(1 for r in runs for e in r if isinstance(e, Svc))
     n_procs = sum(len(s.processes) for s in scenarios)
@@ -124,18 +140,53 @@ def main() -> None:
         f"{two_cores / GOAL_EXAMPLES_PER_S:.2f}x wall, "
         f"{two_cpu / GOAL_EXAMPLES_PER_S:.2f}x by cpu time"
     )
-    total = g_cpu + k_cpu + a_cpu
+    total = g_cpu + k_cpu + e_cpu + a_cpu + s_cpu
     print("  where one core's time goes (the same machines, each part alone; cpu, wall):")
     for name, c, w in (
         ("generation", g_cpu, g_wall),
-        ("kernel (ListSink)", k_cpu, k_wall),
+        ("kernel (BudgetSink)", k_cpu, k_wall),
+        ("event Structs, once", e_cpu, e_wall),
         ("audit (verify+model)", a_cpu, a_wall),
+        ("survey (records)", s_cpu, s_wall),
     ):
-        print(f"    {name:22} {c:6.2f} s cpu {c / total:5.0%}   {w:6.2f} s wall")
+        ms = 1000 * c / len(scenarios)
+        print(f"    {name:22} {c:6.2f} s cpu {c / total:5.0%} {ms:5.2f} ms/example {w:6.2f} s wall")
     print(
         f"  parts added up: {total:.2f} s cpu; the campaign: {cpu:.2f} s cpu "
         f"(the rest is Hypothesis's bookkeeping, coverage, targets)"
     )
+    side_by_side(scenarios, sinks)
+    print(
+        f"  machine load (1, 5, 15 min): {' '.join(f'{x:.1f}' for x in os.getloadavg())} "
+        f"on {os.cpu_count()} cpus"
+    )
+
+
+def side_by_side(scenarios: list[FuzzScenario], sinks: list[BudgetSink]) -> None:
+    """Records against events for the two reads the campaign makes of every run."""
+    pairs = (
+        ("model's observations", lambda s, k: observe_records(k.batches()),
+         lambda s, k: observe_machine(k.events)),
+        ("survey of situations", lambda s, k: survey_records(s, k.batches()),
+         lambda s, k: survey(s, k.events)),
+    )  # fmt: skip
+    print("  records against events, the same runs (best of 3 interleaved rounds; cpu, wall):")
+    for name, on_records, on_events in pairs:
+        best: dict[str, tuple[float, float]] = {}
+        for _ in range(3):
+            for which, f in (("records", on_records), ("events", on_events)):
+                t0, c0 = time.perf_counter(), time.process_time()
+                for s, k in zip(scenarios, sinks, strict=True):
+                    f(s, k)
+                w, c = time.perf_counter() - t0, time.process_time() - c0
+                old = best.get(which, (float("inf"), float("inf")))
+                best[which] = (min(old[0], c), min(old[1], w))
+        (rc, rw), (ec, ew) = best["records"], best["events"]
+        print(
+            f"    {name:22} records {1000 * rc / len(sinks):5.2f} ms, events "
+            f"{1000 * ec / len(sinks):5.2f} ms a run by cpu: {ec / rc:.2f}x by cpu, "
+            f"{ew / rw:.2f}x by wall"
+        )
 
 
 if __name__ == "__main__":
