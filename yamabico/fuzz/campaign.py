@@ -52,7 +52,6 @@ from yamabico.fuzz.machine_model import (
     occupancy_difference,
 )
 from yamabico.fuzz.observed import observe_records
-from yamabico.fuzz.reduce import reduce_failure
 from yamabico.fuzz.scenario import FuzzScenario, build_machine
 from yamabico.fuzz.situations import survey
 from yamabico.fuzz.situations_records import survey_records
@@ -353,29 +352,6 @@ def run_campaign(
 
     with _no_local_constants(), contextlib.suppress(_Found):
         campaign()  # the shrunk failure is in result.failure
-    if result.failure is not None:
-        _reduce(config, result)
     result.elapsed_s = time.perf_counter() - start
     progress()
     return result
-
-
-def _reduce(config: CampaignConfig, result: CampaignResult) -> None:
-    """Delete the processes and ops Hypothesis's shrinker left (:mod:`yamabico.fuzz.reduce`)."""
-    failure = result.failure
-    assert failure is not None
-
-    def rerun(scenario: FuzzScenario) -> tuple[list[str], Outcome]:
-        o = run_example(
-            scenario,
-            max_events=config.max_events,
-            invariants=config.invariants,
-            model=config.model,
-            props=config.props,
-        )
-        return o.failed, o
-
-    _, smaller, runs = reduce_failure(failure.scenario, failure.failed, rerun)
-    result.shrinks += runs
-    if smaller is not None:
-        result.failure = smaller
