@@ -1,10 +1,12 @@
 """A fuzz campaign: generate machines, run them, audit every run, shrink a failure.
 
 Each example is a whole machine (:func:`yamabico.fuzz.strategies.machines`),
-run on the kernel into a :class:`~yamabico.fuzz.budget.BudgetSink` and audited
-in memory (:func:`audit`) by :func:`yamabico.verify.verify` (no MCAP on the hot
-path), then compared, PU by PU and event kind by event kind, with the reference
-model of the whole machine (:mod:`yamabico.fuzz.machine_model`). A kernel
+run on the kernel into a :class:`~yamabico.fuzz.budget.BudgetSink` (which keeps
+the kernel's compact records and builds the event Structs once, when read) and
+audited in memory (:func:`audit`) by :func:`yamabico.verify.verify` (no MCAP on
+the hot path), then compared, PU by PU and event kind by event kind, with the
+reference model of the whole machine (:mod:`yamabico.fuzz.machine_model`), the
+observations read from the records; the survey of situations reads them too. A kernel
 exception is a failure too, and so is a run that does not end within its event
 budget (:mod:`yamabico.fuzz.budget`).
 
