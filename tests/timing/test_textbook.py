@@ -10,10 +10,13 @@ response is the textbook value plus 3 us for each job in its busy window.
 
 from __future__ import annotations
 
+from response_time_analysis.model import MinimumSeparationVector
+
 from tests.timing.helpers import UNIT_US, job_cost, run_set
 from yamabico.kernel import CostModel
 from yamabico.timing import Declared, TimingSpec, timing
 from yamabico.timing.report import MISSED, OK, UNSCHEDULABLE, VIOLATION
+from yamabico.timing.rta import TaskModel, analyse_pu
 from yamabico.trace.events import MsgDeliver, State
 
 #: Burns and Wellings, "Real-Time Systems and Programming Languages", the response-time
@@ -161,3 +164,16 @@ def test_releases_faster_than_declared_are_a_violation_at_the_delivery() -> None
     assert t1.verdict == VIOLATION and "its arrivals allow" in t1.why
     alarms = [e for e in run.events if isinstance(e, MsgDeliver) and e.pid == 1]
     assert t1.verdict_seq == alarms[1].seq  # the second alarm, 7 ms after the first
+
+
+def test_overload_counts_every_switch_of_an_observed_arrival_curve() -> None:
+    """An observed curve of k + 1 jobs in dmin[k - 1] causes k switches there, not one:
+    with them the PU is over 100 % and no busy window ends (without them the check let
+    pyRTA search a busy window that never ends up to its horizon)."""
+    curve = [1_000, 2_000, 3_000, 4_000]
+    models = [
+        TaskModel("hi", "cpu", 2, 500, MinimumSeparationVector(list(curve)), "observed"),
+        TaskModel("lo", "cpu", 1, 490, MinimumSeparationVector(list(curve)), "observed"),
+    ]
+    assert analyse_pu(models, switch_us=20) == {"hi": (500, 500), "lo": None}
+    assert analyse_pu(models, switch_us=0)["lo"] is not None  # 99 % without switches

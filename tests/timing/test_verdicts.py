@@ -8,7 +8,7 @@ from typing import Any
 from tests.timing.helpers import periodic, run_set
 from yamabico.kernel import SVC, Alarm, Compute, Context, Machine, Wait
 from yamabico.timing import Declared, TimingSpec, timing
-from yamabico.timing.report import NO_MODEL, OK, VIOLATION, TimingReport
+from yamabico.timing.report import NO_MODEL, OK, UNSCHEDULABLE, VIOLATION, TimingReport
 from yamabico.trace import ListSink
 from yamabico.trace.events import Event
 
@@ -87,3 +87,20 @@ def test_a_process_below_one_without_a_model_has_none() -> None:
     declared = {"HIGH": Declared(wcet_us=100, min_interarrival_us=10_000)}
     by = {p.name: p for p in timing(sink.events, TimingSpec(declared)).processes}
     assert by["LOW"].verdict == OK and by["LOW"].bound_us is not None
+
+
+def test_an_observed_model_allows_the_job_still_open_at_the_end() -> None:
+    """(4, 8), (3, 18), (3, 4) ms, U = 1.42: T3's own alarm comes back before its job
+    ends, so its second job never goes to wait. The model observed from the run must
+    count what that job has executed already: with only the finished job's execution
+    as WCET, the bound (55,048 us) was less than the open job's age."""
+    run = run_set([(4, 8), (3, 18), (3, 4)], until_units=120, declare=False)
+    t3 = run.proc("T3")
+    assert t3.open_age_us is not None and t3.exec_max_us is not None
+    assert t3.wcet_us is not None and t3.wcet_us > t3.exec_max_us
+    assert t3.verdict == UNSCHEDULABLE and "still open" in t3.why
+    # a set the processor keeps up with ends with no long open job: the WCET is the
+    # longest finished job's, as before
+    ok = run_set([(1, 4), (2, 6), (3, 10)], until_units=120, declare=False)
+    for p in ok.report.processes:
+        assert p.verdict == OK and p.wcet_us == p.exec_max_us, (p.name, p.why)

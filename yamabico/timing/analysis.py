@@ -73,6 +73,14 @@ def build_model(
     # Declared arrivals count messages: a WCET is per message. Observed arrivals count
     # jobs (a job may have merged messages): its WCET is that of a whole job.
     observed_wcet = p.exec_unit_max if per_message else p.exec_max
+    if observed_wcet is not None and p.open_exec is not None:
+        # A job still open at the end has executed open_exec and is not done (it has not
+        # called its wait): the model's WCET must allow more, or the run itself would be
+        # no schedule of its own model (docs/timing.md, "A job that never ends").
+        need = p.open_exec + 1
+        if per_message:
+            need = -(-need // (1 + p.job_merged))
+        observed_wcet = max(observed_wcet, need)
     wcet = d.wcet_us if d.wcet_us is not None else observed_wcet
     if wcet is None or wcet < 1:
         return None, "no finished job: its execution time is unknown"
@@ -258,6 +266,8 @@ def _process_result(p: ProcTiming, m: TaskModel | None, why: str, bounds_: Bound
         r.why = why or "the busy window does not end: no bound"
         if not why and r.resp_max_us is None:
             r.why += " (and no job finished)"
+        elif not why and p.open_exec is not None and p.open_exec >= (p.exec_max or 0):
+            r.why += f" (a job still open at the end has executed {p.open_exec:,} us)"
     else:
         assert busy is not None
         problems = _per_message(p, m, bound, busy) if m.per_message else _per_job(p, m, bound)

@@ -89,6 +89,7 @@ class ProcTiming:
         "msg_dmin",
         "name",
         "open_age",
+        "open_exec",
         "open_seq",
         "pid",
         "preemptions_max",
@@ -158,6 +159,7 @@ class ProcTiming:
         self.rcs_gap_min: int | None = None
         self.rcs_gap_max: int | None = None
         self.open_age: int | None = None  # a job still open at the end: its age so far [us]
+        self.open_exec: int | None = None  # and its execution so far [us]
         self.open_seq: int | None = None
 
     @property
@@ -186,6 +188,17 @@ class ProcTiming:
                 if self.rcs_gap_max is None or gap > self.rcs_gap_max:
                     self.rcs_gap_max = gap
             self.rcs_prev = t
+
+    def executed(self, t: int) -> int:
+        """The open job's execution time up to ``t`` [us] (resumptions' switches excluded)."""
+        run_us = self.run_us if self.run_since is None else self.run_us + t - self.run_since
+        return run_us - max(0, self.dispatches - 1) * self.switch_us
+
+    def close(self, t: int) -> None:
+        """The log ends at ``t`` with the job still open: keep its age and its execution."""
+        self.open_age = t - self.release_t
+        self.open_exec = self.executed(t)
+        self.open_seq = self.release_seq
 
     def finish(self, t: int, seq: int) -> Job:
         """The open job ends at ``t``: count it."""
@@ -367,8 +380,7 @@ class JobDeriver:
         for on_pu in self.procs.values():
             for p in on_pu.values():
                 if p.in_job:
-                    p.open_age = t - p.release_t
-                    p.open_seq = p.release_seq
+                    p.close(t)
 
     def finish(self) -> None:
         """The log is over: a log cut short leaves its open jobs as old as its last event."""

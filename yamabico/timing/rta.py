@@ -62,17 +62,18 @@ class TaskModel:
     deadline_us: int | None = None
     per_message: bool = True  # arrivals count messages (declared), not jobs (observed)
 
-    def rate_bound(self) -> Fraction | None:
-        """An upper bound on the long-run utilisation of this task (jobs x WCET / time),
-        exact; None when unbounded."""
+    def job_rate(self) -> Fraction | None:
+        """An upper bound on the long-run rate of its jobs [1/us], exact; None when
+        unbounded."""
         a = self.arrival
         if isinstance(a, Periodic | PeriodicWithJitter):
-            return Fraction(self.wcet_us, a.period)
+            return Fraction(1, a.period)
         if isinstance(a, Sporadic):
-            return Fraction(self.wcet_us, a.mit)
-        # k + 1 jobs take at least dmin[k - 1]: at most k per dmin[k - 1] in the long run
-        k = len(a.dmin)
-        return None if a.dmin[-1] == 0 else Fraction(self.wcet_us * k, a.dmin[-1])
+            return Fraction(1, a.mit)
+        # k + 1 jobs take at least dmin[k - 1], so at most k per dmin[k - 1] in the long
+        # run, for every k: the least of these (none: every window seen had no length)
+        rates = [Fraction(k + 1, gap) for k, gap in enumerate(a.dmin) if gap > 0]
+        return min(rates) if rates else None
 
     def span(self) -> int:
         """A time scale of the arrivals [us]: the period, or the vector's last window."""
@@ -116,9 +117,17 @@ def analyse_pu(models: Sequence[TaskModel], switch_us: int) -> dict[str, Bound]:
     out: dict[str, Bound] = {}
     for tua in models:
         hep = [m for m in models if m.priority >= tua.priority]
-        rates = [m.rate_bound() for m in hep]
-        extra = sum((Fraction(switch_us, m.span()) for m in hep if m is not tua), Fraction(0))
-        if any(r is None for r in rates) or sum(r for r in rates if r) + extra > 1:
+        rates = [m.job_rate() for m in hep]
+        # each interfering job costs its WCET and the switch back to the job it preempted
+        load = sum(
+            (
+                r * (m.wcet_us + (0 if m is tua else switch_us))
+                for m, r in zip(hep, rates, strict=True)
+                if r
+            ),
+            Fraction(0),
+        )
+        if any(r is None for r in rates) or load > 1:
             out[tua.name] = None  # over 100 %: no level-i busy window ends
             continue
         tasks = [
