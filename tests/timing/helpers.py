@@ -37,6 +37,19 @@ def periodic(ctx: Context) -> Generator[SVC, Any, None]:
         yield Wait()
 
 
+def alarm_separation_us(period_us: int, costs: CostModel) -> int:
+    """The least time between two messages of ``periodic``'s alarm [us].
+
+    The alarm is relative, asked for ``period - lead`` when the job's alarm SVC takes
+    effect; ``lead`` counts the dispatch's switch. A message that came while the job
+    was still open is handed over by the job's ``wait`` with no dispatch, so its alarm
+    takes effect ``switch_us`` sooner than the lead allowed for: the next message can
+    come ``switch_us`` less than the period after it (docs/timing.md). Interference
+    and queueing only make it later.
+    """
+    return period_us - costs.switch_us
+
+
 def job_cost(costs: CostModel) -> int:
     """What one job costs besides its ``Compute`` time [us]."""
     return costs.switch_us + costs.alarm_us + costs.compute_us + costs.wait_us
@@ -68,7 +81,8 @@ def run_set(
     """Run ``tasks`` ((C, T) in units, highest priority first) on one PU; analyse the log.
 
     Each process is declared with WCET = C + its RCS costs and a minimum inter-arrival
-    time T, as the scenario's ``[timing]`` table would do it.
+    time T - ``switch_us`` (``alarm_separation_us``), as the scenario's ``[timing]``
+    table would do it.
     """
     sink = ListSink()
     m = Machine(seed=0, sink=sink)
@@ -87,7 +101,7 @@ def run_set(
         deadline = None if deadlines is None else deadlines[i]
         declared[name] = Declared(
             wcet_us=c * UNIT_US + job_cost(costs) + wcet_slack_us,
-            min_interarrival_us=t * UNIT_US,
+            min_interarrival_us=alarm_separation_us(t * UNIT_US, costs),
             deadline_us=None if deadline is None else deadline * UNIT_US,
         )
     m.run(until_us=until_units * UNIT_US)

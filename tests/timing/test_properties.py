@@ -18,20 +18,14 @@ task_sets = st.lists(
 )
 
 
-# Derandomized for now: RCS alarms are relative, so a lower-priority process whose
-# alarm is re-armed late can be released less than T apart, and declaring T as its
-# minimum inter-arrival with no jitter is then wrong (a random example once found
-# "2 messages came within 14990 us < 15000 us"). The declaration needs the jitter.
-@settings(
-    max_examples=25,
-    deadline=None,
-    derandomize=True,
-    suppress_health_check=[HealthCheck.too_slow],
-)
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(task_sets, st.sampled_from([BARE, CostModel()]), st.booleans())
 def test_the_bound_covers_every_job_the_kernel_runs(
     tasks: list[tuple[int, int]], costs: CostModel, declare: bool
 ) -> None:
+    """Random examples: declared as a scenario would (WCET, and T - switch_us apart:
+    the alarm is relative, ``alarm_separation_us``), or observed from the run itself
+    (a job still open at the end counted in its WCET)."""
     run = run_set(tasks, costs=costs, until_units=120, declare=declare)
     for p in run.report.processes:
         assert p.verdict != VIOLATION, (tasks, p.name, p.why)

@@ -5,10 +5,17 @@ from __future__ import annotations
 from collections.abc import Generator
 from typing import Any
 
-from tests.timing.helpers import periodic, run_set
-from yamabico.kernel import SVC, Alarm, Compute, Context, Machine, Wait
+from tests.timing.helpers import alarm_separation_us, job_cost, periodic, run_set
+from yamabico.kernel import SVC, Alarm, Compute, Context, CostModel, Machine, Wait
 from yamabico.timing import Declared, TimingSpec, timing
-from yamabico.timing.report import NO_MODEL, OK, UNSCHEDULABLE, VIOLATION, TimingReport
+from yamabico.timing.report import (
+    NO_MODEL,
+    OK,
+    UNSCHEDULABLE,
+    VIOLATION,
+    ProcessResult,
+    TimingReport,
+)
 from yamabico.trace import ListSink
 from yamabico.trace.events import Event
 
@@ -104,3 +111,36 @@ def test_an_observed_model_allows_the_job_still_open_at_the_end() -> None:
     ok = run_set([(1, 4), (2, 6), (3, 10)], until_units=120, declare=False)
     for p in ok.report.processes:
         assert p.verdict == OK and p.wcet_us == p.exec_max_us, (p.name, p.why)
+
+
+def test_a_relative_alarm_merged_into_a_job_comes_one_switch_early() -> None:
+    """LOW's job at 11,320 us is preempted by HIGH; its next alarm message (14,320 us)
+    comes while the job is still open, and the job's ``wait`` hands it over at
+    14,330 us without a dispatch: the alarm it re-arms takes effect 30 us (the switch)
+    sooner than its lead allowed for, and the next message comes 2,980 us later.
+    Declared as a period apart, that is a violation; T - switch_us is what RCS's
+    relative alarm guarantees, and the analysis accepts it."""
+    costs = CostModel()
+    sink = ListSink()
+    m = Machine(seed=0, sink=sink)
+    m.add_pu("cpu", costs=costs)
+    for pid, (name, compute, period) in enumerate(
+        [("HIGH", 2_160, 11_620), ("LOW", 500, 3_000)], start=1
+    ):
+        params = {"period_us": period, "compute_us": compute, "lead": 80}
+        m.add_process("cpu", pid, name, periodic, priority=10 - pid, params=params)
+    m.run(until_us=30_000)
+    high = Declared(wcet_us=2_160 + job_cost(costs), min_interarrival_us=11_620)
+
+    def low(mit: int) -> ProcessResult:
+        declared = Declared(wcet_us=500 + job_cost(costs), min_interarrival_us=mit)
+        report = timing(sink.events, TimingSpec({"HIGH": high, "LOW": declared}))
+        return next(p for p in report.processes if p.name == "LOW")
+
+    naive = low(3_000)
+    assert naive.verdict == VIOLATION and "2980 us < 3000 us" in naive.why
+    assert naive.merged >= 1
+    right = low(alarm_separation_us(3_000, costs))
+    assert right.verdict == OK and right.busy_bound_us is not None
+    # the job of two messages is a busy period of LOW, within the busy window L
+    assert right.resp_max_us is not None and right.resp_max_us <= right.busy_bound_us
