@@ -30,3 +30,24 @@ def force_option(f: F) -> F:
     return click.option(
         "--force", is_flag=True, help="Replace an existing output file (never an input)."
     )(f)
+
+
+def workers_option(f: F) -> F:
+    """``--workers N``: local worker processes (default: the machine's cores)."""
+    return click.option(
+        "--workers",
+        type=click.IntRange(min=1),
+        default=None,
+        metavar="N",
+        help="Worker processes on this machine (default: its cores; 1: in this process).",
+    )(f)
+
+
+def cluster_option(f: F) -> F:
+    """``--cluster ADDRESS``: run the units on a Dask cluster (docs/fleet.md)."""
+    return click.option(
+        "--cluster",
+        metavar="ADDRESS",
+        default=None,
+        help="Run on a Dask cluster: a scheduler's tcp://HOST:PORT, or local[:N] (docs/fleet.md).",
+    )(f)

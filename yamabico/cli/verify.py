@@ -23,10 +23,18 @@ from rich.markup import escape
 from rich.progress import BarColumn, Progress, TaskID, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
-from yamabico.cli.options import force_option, json_option, quiet_option
+from yamabico.cli.audits import JsonStream, audit_each, audit_path
+from yamabico.cli.options import (
+    cluster_option,
+    force_option,
+    json_option,
+    quiet_option,
+    workers_option,
+)
 from yamabico.cli.textout import count, echo_json, percent, show, show_with
 from yamabico.cli.timing import render as render_timing
 from yamabico.errors import YamabicoError
+from yamabico.fleet import Engine, open_engine
 from yamabico.outputs import check_output, write_bytes
 from yamabico.timing import TimingReport, timing_log
 from yamabico.trace.reader import open_log
@@ -36,9 +44,7 @@ from yamabico.verify import (
     Report,
     Unreadable,
     build_graph,
-    to_json_obj,
     to_junit,
-    verify_log,
     write_graph,
 )
 from yamabico.verify.graph import SUFFIXES, check_suffix
@@ -142,50 +148,23 @@ def audit_all(
     logs: tuple[Path, ...],
     audit: Callable[[Path, Callable[[int], None] | None], Report],
     quiet: bool,
+    engine: Engine | None = None,
 ) -> list[Entry]:
-    """Audit each log in turn; an unreadable one becomes an :class:`Unreadable` entry.
-
-    ``audit(path, on_progress)`` audits one log (raising a ``YamabicoError`` when it
-    cannot be read); each unreadable log also gets its ``error:`` line on stderr.
-    On a terminal, unless ``quiet``, a bar per log counts the events read.
-    """
-    entries: list[Entry] = []
-    err = Console(stderr=True)
-    bar = None
-    if not quiet and err.is_terminal:
-        bar = Progress(
-            TextColumn("{task.description}"),
-            BarColumn(),
-            TextColumn("{task.completed:,.0f} events"),
-            TimeElapsedColumn(),
-            console=err,
-            transient=True,
-        )
-        bar.start()
-    try:
-        for path in logs:
-            show_progress = None
-            if bar is not None:
-                task = bar.add_task(escape(str(path)), total=None)
-
-                def show_progress(n: int, task: TaskID = task) -> None:
-                    assert bar is not None
-                    bar.update(task, completed=n)
-
-            try:
-                entries.append(audit(path, show_progress))
-            except YamabicoError as exc:
-                click.echo(f"error: {exc}", err=True)
-                entries.append(Unreadable(str(path), str(exc)))
-    finally:
-        if bar is not None:
-            bar.stop()
-    return entries
+    """Every log's entry, in order (:func:`yamabico.cli.audits.audit_each`, kept)."""
+    return list(audit_each(logs, audit, quiet, engine))
 
 
 @click.command("verify")
 @click.argument("logs", nargs=-1, required=True, type=click.Path(path_type=Path))
 @json_option
+@click.option(
+    "--jsonl",
+    "as_jsonl",
+    is_flag=True,
+    help="Print one JSON object per log, a line each, as each verdict arrives.",
+)
+@workers_option
+@cluster_option
 @click.option(
     "--junit",
     type=click.Path(dir_okay=False, path_type=Path),
@@ -232,6 +211,9 @@ def verify_cmd(
     props_files: tuple[Path, ...] = (),
     no_log_props: bool = False,
     with_timing: bool = False,
+    as_jsonl: bool = False,
+    workers: int | None = None,
+    cluster: str | None = None,
 ) -> None:
     """Audit each LOG against the paper's rules (the 15 invariants of docs/invariants.md).
 
@@ -242,7 +224,10 @@ def verify_cmd(
       yamabico verify run.mcap --only priority-dispatch,buffers-freed
       yamabico verify run.mcap --props scenarios/props/walw.props
       yamabico verify run.mcap --timing
+      yamabico verify logs/*.mcap --workers 8 --jsonl   # a fleet's logs, a verdict a line
     """
+    if as_json and as_jsonl:
+        raise YamabicoError("--json and --jsonl: choose one")
     if junit is not None:
         check_output(junit, inputs=logs, suffixes=(".xml",), force=force, what="--junit")
     maybe = not no_log_props and any(_mentions_properties(path) for path in logs)
@@ -268,40 +253,42 @@ def verify_cmd(
         )
         return
     selected = parse_only(only.split(",")) if only is not None else None
-
-    def audit(path: Path, on_progress: Callable[[int], None] | None) -> Report:
-        return verify_log(path, window_ms=window_ms, only=selected, on_progress=on_progress)
-
-    entries = audit_all(logs, audit, quiet)
-    for entry in entries:
-        for note in entry.notes if isinstance(entry, Report) else ():
-            click.echo(f"note: {note}", err=True)
-    if junit is not None:
-        write_bytes(junit, to_junit(entries))
-    # Response times of the readable logs only (an unreadable one has its entry already).
-    timings = {
-        i: timing_log(e.path)
-        for i, e in enumerate(entries)
-        if with_timing and not isinstance(e, Unreadable)
-    }
-    if as_json:
-        obj = to_json_obj(entries)
-        if with_timing:
-            obj["ok"] = obj["ok"] and all(t.ok for t in timings.values())
-            for i, t in timings.items():
-                obj["logs"][i]["timing"] = t.to_json_obj()
-        echo_json(obj)
-    elif not quiet:
-        for i, entry in enumerate(entries):
-            if isinstance(entry, Unreadable):
-                show(f"[bold red]unreadable:[/] {escape(entry.error)}")
-                continue
-            show(*_table(entry))
-            if i in timings:
-                show_with(functools.partial(_draw_timing, timings[i]))
-    if any(isinstance(e, Unreadable) for e in entries):
+    audit = functools.partial(audit_path, window_ms=window_ms, only=selected)
+    kept: list[Entry] | None = [] if junit is not None else None  # JUnit needs them all
+    stream = JsonStream(lines=as_jsonl) if as_json or as_jsonl else None
+    unreadable = failed = False
+    with open_engine(workers, cluster=cluster, units=len(logs)) as engine:
+        for entry in audit_each(logs, audit, quiet, engine):
+            for note in entry.notes if isinstance(entry, Report) else ():
+                click.echo(f"note: {note}", err=True)
+            # Response times of the readable logs only (an unreadable one has its entry).
+            timing = None
+            if with_timing and not isinstance(entry, Unreadable):
+                timing = timing_log(entry.path)
+            unreadable = unreadable or isinstance(entry, Unreadable)
+            failed = failed or not entry.ok or (timing is not None and not timing.ok)
+            if kept is not None:
+                kept.append(entry)
+            if stream is not None:
+                obj = entry.to_dict()
+                if timing is not None:
+                    obj["timing"] = timing.to_json_obj()
+                    obj["ok"] = obj["ok"] and timing.ok
+                stream.add(obj)
+            elif not quiet:
+                if isinstance(entry, Unreadable):
+                    show(f"[bold red]unreadable:[/] {escape(entry.error)}")
+                    continue
+                show(*_table(entry))
+                if timing is not None:
+                    show_with(functools.partial(_draw_timing, timing))
+    if stream is not None:
+        stream.close()
+    if junit is not None and kept is not None:
+        write_bytes(junit, to_junit(kept))
+    if unreadable:
         ctx.exit(EXIT_UNREADABLE)
-    if not all(e.ok for e in entries) or not all(t.ok for t in timings.values()):
+    if failed:
         ctx.exit(EXIT_FAILED)
 
 

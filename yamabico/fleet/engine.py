@@ -134,12 +134,24 @@ def default_workers() -> int:
         return max(1, os.cpu_count() or 1)
 
 
-def open_engine(workers: int | None = None) -> Engine:
-    """The engine for ``--workers N``: serial for one, local processes for more.
+def open_engine(
+    workers: int | None = None, *, cluster: str | None = None, units: int | None = None
+) -> Engine:
+    """The engine for ``--workers N`` / ``--cluster ADDRESS``.
 
-    ``None`` means the machine's cores.
+    Serial for one worker, local processes for more (``None``: the machine's
+    cores, but never more workers than ``units``, when the number of units is
+    known: one log is audited in this process). With ``cluster``, a Dask
+    cluster (:mod:`yamabico.fleet.cluster`; ``workers`` then sizes a ``local``
+    cluster).
     """
+    if workers is not None and workers < 1:
+        raise YamabicoError(f"--workers must be at least 1, not {workers}")
+    if cluster is not None:
+        from yamabico.fleet.cluster import DaskEngine
+
+        return DaskEngine(cluster, local_workers=workers)
     n = default_workers() if workers is None else workers
-    if n < 1:
-        raise YamabicoError(f"--workers must be at least 1, not {n}")
+    if workers is None and units is not None:
+        n = max(1, min(n, units))
     return SerialEngine() if n == 1 else ProcessEngine(n)

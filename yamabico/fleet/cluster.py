@@ -1,0 +1,126 @@
+"""The distributed engine: units of work on a Dask cluster (``--cluster ADDRESS``).
+
+``ADDRESS`` is a running scheduler (``tcp://10.0.0.5:8786``, started with
+``dask scheduler`` and ``dask worker tcp://10.0.0.5:8786 --nthreads 1`` on each
+machine), or ``local`` / ``local:N``: a ``LocalCluster`` of N worker processes
+(default: the machine's cores) started here, on 127.0.0.1 only, offline, and
+stopped on :meth:`DaskEngine.close`. Why Dask rather than Ray is in docs/fleet.md.
+
+The engine keeps the seam's two promises (:mod:`yamabico.fleet.engine`): the
+results come back in the units' order, and only a few units per worker are in
+flight, so a stream of thousands of logs is never all submitted at once.
+``dask.distributed`` is imported only here, only when a cluster is asked for
+(it takes two seconds to import), and is an optional dependency
+(``pip install 'yamabico[fleet]'``).
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from collections.abc import Callable, Iterable, Iterator
+from types import TracebackType
+from typing import Any, TypeVar
+
+from yamabico.errors import YamabicoError
+
+T = TypeVar("T")
+R = TypeVar("R")
+
+#: Units in flight per worker thread (as for local processes).
+AHEAD_PER_WORKER = 4
+#: Seconds to wait for a scheduler before saying it cannot be reached.
+CONNECT_TIMEOUT_S = 20
+LOCAL = "local"
+
+
+def is_local(address: str) -> bool:
+    """Whether ``address`` asks for a cluster started here (``local`` or ``local:N``)."""
+    return address == LOCAL or address.startswith(LOCAL + ":")
+
+
+def local_size(address: str, default: int) -> int:
+    """The workers of a ``local[:N]`` cluster: N, else ``default``."""
+    if address == LOCAL:
+        return default
+    tail = address[len(LOCAL) + 1 :]
+    if not tail.isdigit() or int(tail) < 1:
+        raise YamabicoError(f"--cluster {address}: say local:N with N at least 1")
+    return int(tail)
+
+
+class DaskEngine:
+    """Runs units on the workers of a Dask cluster, results in the units' order."""
+
+    def __init__(self, address: str, *, local_workers: int | None = None) -> None:
+        try:
+            from distributed import Client, LocalCluster
+        except ImportError:
+            raise YamabicoError(
+                "--cluster needs dask.distributed: pip install 'yamabico[fleet]'"
+            ) from None
+        from yamabico.fleet.engine import default_workers
+
+        self.address = address
+        self._cluster: Any = None
+        try:
+            if is_local(address):
+                n = local_size(address, local_workers or default_workers())
+                self._cluster = LocalCluster(
+                    n_workers=n,
+                    threads_per_worker=1,  # Hypothesis is run one campaign per process
+                    processes=True,
+                    host="127.0.0.1",
+                    dashboard_address=None,
+                )
+                self._client: Any = Client(self._cluster)
+            else:
+                self._client = Client(address, timeout=CONNECT_TIMEOUT_S)
+        except (OSError, TimeoutError, ValueError) as exc:
+            self.close()
+            raise YamabicoError(
+                f"--cluster {address}: cannot reach the scheduler ({exc})"
+            ) from None
+        self._workers = max(1, sum(self._client.nthreads().values()))
+
+    @property
+    def workers(self) -> int:
+        """How many worker threads the cluster has (when it was joined)."""
+        return self._workers
+
+    @property
+    def scheduler(self) -> str:
+        """The scheduler's address (for a local cluster, the one it was given)."""
+        return str(self._client.scheduler.address)
+
+    def map(self, fn: Callable[[T], R], units: Iterable[T]) -> Iterator[R]:
+        """Run ``fn`` on the cluster; yield results in the units' order."""
+        ahead = self._workers * AHEAD_PER_WORKER
+        pending: deque[Any] = deque()
+        try:
+            for unit in units:
+                # pure=False: two equal units are two runs, not one cached result.
+                pending.append(self._client.submit(fn, unit, pure=False))
+                if len(pending) >= ahead:
+                    yield pending.popleft().result()
+            while pending:
+                yield pending.popleft().result()
+        finally:
+            for future in pending:
+                future.cancel()
+
+    def close(self) -> None:
+        """Leave the cluster; stop it if it was started here."""
+        client = getattr(self, "_client", None)
+        if client is not None:
+            client.close()
+        if self._cluster is not None:
+            self._cluster.close()
+            self._cluster = None
+
+    def __enter__(self) -> DaskEngine:
+        return self
+
+    def __exit__(
+        self, kind: type[BaseException] | None, exc: BaseException | None, tb: TracebackType | None
+    ) -> None:
+        self.close()
