@@ -31,7 +31,8 @@ def test_a_clean_kernel_exits_0_and_reports_coverage(
     assert lines[3].startswith("SVC statuses produced: ok")
     assert "not checked (rules about programs, not RCS): occupancy-under-100" in out
     assert lines[-1] == "no invariant failed"
-    assert list(tmp_path.iterdir()) == []
+    # Nothing but the seed ledger: no counterexample.
+    assert [p.name for p in tmp_path.iterdir()] == ["ledger.sqlite"]
 
 
 def test_a_planted_bug_exits_1_with_a_counterexample_and_commands(

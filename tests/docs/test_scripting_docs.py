@@ -108,6 +108,7 @@ def outputs(
     plant(monkeypatch, "buffer-not-freed")
     failed = run_json(["fuzz", "--examples", "200", "--out", str(tmp_path / "f")], capsys)
     got["fuzz"] = [clean, failed]
+    got["ledger"] = [run_json(["ledger", str(tmp_path / "f" / "ledger.sqlite")], capsys)]
     return got
 
 

@@ -38,6 +38,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "reproduce": ("yamabico.cli.reproduce", "reproduce_cmd"),
     "timing": ("yamabico.cli.timing", "timing_cmd"),
     "explore": ("yamabico.cli.explore", "explore_cmd"),
+    "ledger": ("yamabico.cli.ledger", "ledger_cmd"),
 }
 
 

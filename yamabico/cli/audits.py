@@ -70,15 +70,15 @@ def audit_each(
             console=err,
             transient=True,
             disable=not show_bar,
-        ) as bar:
-            task = bar.add_task("logs", total=None, workers=engine.workers)
-            for entry in engine.map(functools.partial(audit_entry, audit), logs):
-                if isinstance(entry, Unreadable):
-                    click.echo(f"error: {entry.error}", err=True)
-                bar.advance(task)
-                yield entry
+        ) as counter:
+            task = counter.add_task("logs", total=None, workers=engine.workers)
+            for done in engine.map(functools.partial(audit_entry, audit), logs):
+                if isinstance(done, Unreadable):
+                    click.echo(f"error: {done.error}", err=True)
+                counter.advance(task)
+                yield done
         return
-    bar = None
+    bar: Progress | None = None
     if show_bar:
         bar = Progress(
             TextColumn("{task.description}"),

@@ -17,15 +17,17 @@ import click
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
-from yamabico.cli.options import json_option, quiet_option
+from yamabico.cli.options import cluster_option, json_option, quiet_option, workers_option
 from yamabico.cli.textout import count, echo_json, stdout_is_terminal
 from yamabico.errors import YamabicoError
 from yamabico.trace.events import KINDS
 
 if TYPE_CHECKING:
+    from yamabico.fleet.ledger import Ledger
     from yamabico.fuzz.campaign import CampaignResult
     from yamabico.fuzz.campaign import Progress as CampaignProgress
     from yamabico.fuzz.counterexample import CounterexampleFiles
+    from yamabico.fuzz.slices import SliceResult
     from yamabico.props import Property
 
 EXIT_OK = 0
@@ -79,7 +81,9 @@ def _report(console: Console, result: CampaignResult) -> None:
         console.print(f"not checked (rules about programs, not RCS): {', '.join(unchecked)}")
 
 
-def result_obj(result: CampaignResult, files: CounterexampleFiles | None) -> dict[str, Any]:
+def result_obj(
+    result: CampaignResult, files: CounterexampleFiles | None, ledger: Path | None = None
+) -> dict[str, Any]:
     """``fuzz --json``: the campaign as one JSON object (shape in the README)."""
     from yamabico.fuzz.campaign import PROGRAM_RULES
     from yamabico.fuzz.scenario import process_count, total_ops
@@ -98,6 +102,8 @@ def result_obj(result: CampaignResult, files: CounterexampleFiles | None) -> dic
         "statuses": {s: n for s, n in cov.statuses.most_common() if n},
         "statuses_never": cov.statuses_never(),
         "not_checked": [i for i in PROGRAM_RULES if i not in cfg.invariants],
+        "resumed": result.resumed,
+        "ledger": None if ledger is None else str(ledger),
         "failure": None,
     }
     failure = result.failure
@@ -164,6 +170,26 @@ def _check_out_dir(folder: Path) -> None:
     type=click.Path(dir_okay=False, path_type=Path),
     help="Also check these properties on every run (repeatable; docs/properties.md).",
 )
+@workers_option
+@cluster_option
+@click.option(
+    "--ledger",
+    "ledger_path",
+    type=click.Path(dir_okay=False, path_type=Path),
+    default=None,
+    help="The seed ledger this campaign appends to (default: OUT/ledger.sqlite).",
+)
+@click.option(
+    "--resume",
+    is_flag=True,
+    help="Skip the slices the ledger says passed, with this configuration and code.",
+)
+@click.option(
+    "--examples-db",
+    type=click.Path(file_okay=False, path_type=Path),
+    default=None,
+    help="A folder of failing examples shared by every worker: replayed first, then added to.",
+)
 @json_option
 @quiet_option
 def fuzz(
@@ -174,6 +200,11 @@ def fuzz(
     props_files: tuple[Path, ...],
     as_json: bool,
     quiet: bool,
+    workers: int | None = None,
+    cluster: str | None = None,
+    ledger_path: Path | None = None,
+    resume: bool = False,
+    examples_db: Path | None = None,
 ) -> None:
     """Fuzz the kernel with generated machines; shrink and save any counterexample.
 
@@ -182,12 +213,16 @@ def fuzz(
       yamabico fuzz                          # 200 machines, seed 0
       yamabico fuzz --examples 5000 --seed 7 --out /tmp/fuzz
       yamabico fuzz --props my.props         # a property failing is a counterexample
+      yamabico fuzz --examples 100000 --workers 8 --resume   # a long campaign, resumable
     """
     # Imported here: Hypothesis takes a quarter of a second to load, which every
     # other command would pay at start-up.
-    from yamabico.fuzz.campaign import CampaignConfig, run_campaign
+    from yamabico.fleet import open_engine
+    from yamabico.fleet.ledger import LEDGER_NAME, Ledger, source_commit
+    from yamabico.fuzz.campaign import CampaignConfig
     from yamabico.fuzz.counterexample import write_counterexample
     from yamabico.fuzz.scenario import process_count, total_ops
+    from yamabico.fuzz.slices import COMMAND, config_hash, cut, run_slices
 
     props: tuple[Property, ...] = ()
     if props_files:  # the property language is imported only then
@@ -196,13 +231,21 @@ def fuzz(
         props = tuple(load_files(props_files))
     _check_out_dir(Path(out_dir))
     config = CampaignConfig(examples=examples, seed=seed, max_events=max_events, props=props)
+    ledger_file = ledger_path if ledger_path is not None else Path(out_dir) / LEDGER_NAME
+    Path(out_dir).mkdir(parents=True, exist_ok=True)
+    ledger = Ledger(ledger_file)
+    campaign_hash, commit = config_hash(config), source_commit()
+    skip = frozenset(ledger.passed(COMMAND, campaign_hash, commit)) if resume else frozenset()
+    if examples_db is not None:
+        examples_db.mkdir(parents=True, exist_ok=True)
     # Commands must stay on one line to be copied; piped, no colour and no padding.
     out = Console(soft_wrap=True, highlight=False, no_color=not stdout_is_terminal())
     err = Console(stderr=True)
-    if quiet or not err.is_terminal:
-        result = run_campaign(config)
-    else:
-        with Progress(
+    todo = sum(1 for p in cut(config) if p.unit not in skip)
+    with (
+        ledger,
+        open_engine(workers, cluster=cluster, units=todo) as engine,
+        Progress(
             TextColumn("[bold]yamabico fuzz[/]"),
             BarColumn(),
             MofNCompleteColumn(),
@@ -210,25 +253,39 @@ def fuzz(
             TimeElapsedColumn(),
             console=err,
             transient=True,
-        ) as bar:
-            task = bar.add_task("starting", total=examples)
+            disable=quiet or not err.is_terminal,
+        ) as bar,
+    ):
+        task = bar.add_task(f"{engine.workers} worker(s)", total=examples)
+        bar.advance(task, sum(p.config.examples for p in cut(config) if p.unit in skip))
 
-            def show(p: CampaignProgress) -> None:
-                bar.update(task, completed=p.examples, description=_describe(p))
+        def ledger_row(r: SliceResult) -> None:
+            bar.advance(task, r.result.examples)
+            if r.result.failure is None:  # a failure's row names its counterexample, below
+                _record(ledger, r, campaign_hash, commit, None)
 
-            result = run_campaign(config, on_progress=show)
-    failure = result.failure
-    files = None
-    if failure is not None:
-        files = write_counterexample(
-            failure.scenario, out_dir, failed=tuple(failure.failed), campaign_seed=seed
+        result, done = run_slices(
+            config,
+            engine,
+            skip=skip,
+            examples_db=None if examples_db is None else str(examples_db),
+            on_slice=ledger_row,
         )
+        failure = result.failure
+        files = None
+        if failure is not None:
+            files = write_counterexample(
+                failure.scenario, out_dir, failed=tuple(failure.failed), campaign_seed=seed
+            )
+            _record(ledger, done[-1], campaign_hash, commit, str(files.log))
     if as_json:
-        echo_json(result_obj(result, files))
+        echo_json(result_obj(result, files, ledger_file))
         raise click.exceptions.Exit(EXIT_OK if failure is None else EXIT_FAILED)
     if quiet:
         raise click.exceptions.Exit(EXIT_OK if failure is None else EXIT_FAILED)
     _report(out, result)
+    if result.resumed:
+        out.print(f"resumed: {count(result.resumed)} examples passed before ({ledger_file})")
     if failure is None or files is None:
         out.print("[green]no invariant failed[/]")
         raise click.exceptions.Exit(EXIT_OK)
@@ -249,3 +306,26 @@ def fuzz(
         given = " ".join(f"--props {f}" for f in props_files)
         out.print(f"{'properties:':15} yamabico verify {files.log} {given}", highlight=False)
     raise click.exceptions.Exit(EXIT_FAILED)
+
+
+def _record(
+    ledger: Ledger, r: SliceResult, campaign_hash: str, commit: str, log: str | None
+) -> None:
+    """A slice's row in the seed ledger."""
+    from yamabico.fleet.ledger import FAIL, PASS, Row
+
+    failure = r.result.failure
+    ledger.record(
+        Row(
+            command="fuzz",
+            config_hash=campaign_hash,
+            commit_id=commit,
+            position=r.slice.index,
+            unit=r.slice.unit,
+            runs=r.result.examples,
+            verdict=PASS if failure is None else FAIL,
+            failed="" if failure is None else ",".join(failure.failed),
+            duration_s=round(r.duration_s, 3),
+            counterexample=log,
+        )
+    )

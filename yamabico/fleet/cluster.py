@@ -65,27 +65,30 @@ class DaskEngine:
         try:
             if is_local(address):
                 n = local_size(address, local_workers or default_workers())
-                self._cluster = LocalCluster(
+                self._cluster = LocalCluster(  # type: ignore[no-untyped-call]
                     n_workers=n,
                     threads_per_worker=1,  # Hypothesis is run one campaign per process
                     processes=True,
                     host="127.0.0.1",
                     dashboard_address=None,
                 )
-                self._client: Any = Client(self._cluster)
+                self._client: Any = Client(self._cluster)  # type: ignore[no-untyped-call]
             else:
-                self._client = Client(address, timeout=CONNECT_TIMEOUT_S)
+                self._client = Client(  # type: ignore[no-untyped-call]
+                    address, timeout=CONNECT_TIMEOUT_S
+                )
         except (OSError, TimeoutError, ValueError) as exc:
             self.close()
             raise YamabicoError(
                 f"--cluster {address}: cannot reach the scheduler ({exc})"
             ) from None
-        self._workers = max(1, sum(self._client.nthreads().values()))
+        self._workers: int = max(1, sum(self._client.nthreads().values()))
 
     @property
     def workers(self) -> int:
         """How many worker threads the cluster has (when it was joined)."""
-        return self._workers
+        n: int = self._workers
+        return n
 
     @property
     def scheduler(self) -> str:

@@ -42,6 +42,7 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, Final
 
 from hypothesis import HealthCheck, Phase, Verbosity, given, seed, settings, target
+from hypothesis.database import ExampleDatabase
 
 from yamabico.fuzz.budget import BudgetSink, RunDidNotEnd, watchdog
 from yamabico.fuzz.coverage import Coverage
@@ -229,6 +230,7 @@ class CampaignResult:
     failure: Outcome | None = None  # the shrunk counterexample
     found_at: int | None = None  # the example (1-based) that first failed
     shrinks: int = 0
+    resumed: int = 0  # examples not run again: they passed before (``fuzz --resume``)
 
     @property
     def ok(self) -> bool:
@@ -273,9 +275,19 @@ class _Found(Exception):
 
 
 def run_campaign(
-    config: CampaignConfig, *, on_progress: Callable[[Progress], None] | None = None
+    config: CampaignConfig,
+    *,
+    on_progress: Callable[[Progress], None] | None = None,
+    database: ExampleDatabase | None = None,
 ) -> CampaignResult:
-    """Run a campaign; on a failure, shrink it and return the smallest machine found."""
+    """Run a campaign; on a failure, shrink it and return the smallest machine found.
+
+    With a ``database`` (``fuzz --examples-db``: a folder shared by the workers),
+    the failures saved there by any campaign are replayed first (Hypothesis's
+    ``reuse`` phase) and this campaign's failures are saved for the others; the
+    campaign then depends on what the folder holds, not on its seed alone.
+    """
+    phases = (Phase.generate, Phase.target, Phase.shrink)
     coverage = Coverage()
     result = CampaignResult(config, 0, 0.0, coverage)
     start = time.perf_counter()
@@ -296,19 +308,20 @@ def run_campaign(
                 )
             )
 
-    @seed(config.seed)
+    # @settings outside @seed: @seed sets database=None on the settings it finds.
     @settings(
         settings.get_profile("default"),  # not whatever profile a test suite loaded
         max_examples=config.examples,
-        database=None,
+        database=database,
         deadline=None,
         derandomize=False,
-        phases=(Phase.generate, Phase.target, Phase.shrink),
+        phases=phases if database is None else (Phase.reuse, *phases),
         suppress_health_check=list(HealthCheck),
         verbosity=Verbosity.quiet,
         report_multiple_bugs=False,
         print_blob=False,
     )
+    @seed(config.seed)
     @given(machines(config.gen))
     def campaign(scenario: FuzzScenario) -> None:
         scenario = dataclasses.replace(scenario, max_events=config.max_events)

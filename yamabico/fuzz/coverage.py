@@ -89,6 +89,19 @@ class Coverage:
             self.run_ends[seen.run_end] += 1
         self.risked.update(seen.risk)
 
+    def merge(self, other: Coverage) -> None:
+        """Add up what another campaign's runs exercised (a slice of the same campaign)."""
+        self.runs += other.runs
+        self.events += other.events
+        self.kinds |= other.kinds
+        self.statuses.update(other.statuses)
+        self.svcs.update(other.svcs)
+        self.risked.update(other.risked)
+        self.run_ends.update(other.run_ends)
+        self.situations.update(other.situations)
+        self.peak_pool = max(self.peak_pool, other.peak_pool)
+        self.most_held = max(self.most_held, other.most_held)
+
     def exercised(self, invariants: Iterable[str] = IDS) -> list[str]:
         """The invariants at risk in at least one run, in report order."""
         return [i for i in invariants if self.risked[i] > 0]
