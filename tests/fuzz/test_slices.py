@@ -62,6 +62,7 @@ def test_a_failure_is_the_first_failing_slices_whatever_the_engine(
     assert shape(parallel) == shape(serial)
     # The slices after the failing one were not counted.
     first = done[-1]
+    assert first.result.found_at is not None
     assert serial.examples == sum(r.result.examples for r in done)
     assert serial.found_at == serial.examples - first.result.examples + first.result.found_at
 

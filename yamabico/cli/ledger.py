@@ -44,7 +44,8 @@ def ledger_cmd(path: Path, failures: bool, as_json: bool, quiet: bool) -> None:
     if as_json:
         echo_json({"ledger": str(path), "ok": ok, "rows": [r.to_dict() for r in rows]})
     elif not quiet:
-        table = Table(title=f"{escape(str(path))}: {count(len(rows))} unit(s)", title_justify="left")
+        title = f"{escape(str(path))}: {count(len(rows))} unit(s)"
+        table = Table(title=title, title_justify="left")
         for name in ("command", "config", "commit", "unit", "runs", "verdict", "failed"):
             table.add_column(name, justify="right" if name == "runs" else "left")
         table.add_column("s", justify="right")
