@@ -22,9 +22,12 @@ import dataclasses
 import hashlib
 import json
 import time
+import warnings
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from typing import Final
+
+from hypothesis.errors import HypothesisDeprecationWarning
 
 from yamabico.fleet import Engine
 from yamabico.fuzz.campaign import CampaignConfig, CampaignResult, run_campaign
@@ -99,7 +102,13 @@ def run_slice(piece: Slice) -> SliceResult:
 
         database = DirectoryBasedExampleDatabase(piece.examples_db)
     start = time.perf_counter()
-    result = run_campaign(piece.config, database=database)
+    with warnings.catch_warnings():
+        # On a Dask worker, the worker's own threads draw from the global ``random``
+        # while a machine is generated; Hypothesis notices the global state moved and
+        # warns that a strategy used it. None of ours does (the same slice gives the
+        # same examples on any engine, which the tests check).
+        warnings.simplefilter("ignore", HypothesisDeprecationWarning)
+        result = run_campaign(piece.config, database=database)
     return SliceResult(piece, result, time.perf_counter() - start)
 
 
