@@ -68,6 +68,7 @@ class Measure:
     wall: float  # s
     cpu: float  # s: the units' CPU on their workers, plus this process's
     busiest: float  # s: CPU of the busiest worker plus this process's (the critical path)
+    own: float  # s: this process's CPU (serial: all of it; a local cluster: its scheduler too)
 
 
 def warm(n: int) -> int:
@@ -94,7 +95,7 @@ def measure(
             per[t.worker] = per.get(t.worker, 0.0) + t.cpu_s
     cpu = own + sum(per.values())
     busiest = own + max(per.values(), default=0.0)
-    return [t.value for t in out], Measure(wall, cpu, busiest)
+    return [t.value for t in out], Measure(wall, cpu, busiest, own)
 
 
 def make_logs(folder: Path, count: int, duration: int) -> list[Path]:
@@ -113,7 +114,8 @@ def make_logs(folder: Path, count: int, duration: int) -> list[Path]:
 
 def row(name: str, m: Measure, base: Measure) -> str:
     return (
-        f"  {name:18} {m.wall:7.2f} s wall {m.cpu:7.2f} s CPU {m.busiest:7.2f} s busiest | "
+        f"  {name:18} {m.wall:7.2f} s wall {m.cpu:7.2f} s CPU {m.busiest:7.2f} s busiest "
+        f"{m.own:6.2f} s here | "
         f"speed-up {base.wall / m.wall:4.2f}x wall {base.cpu / m.busiest:4.2f}x CPU | "
         f"CPU spent {m.cpu / base.cpu:4.2f}x"
     )

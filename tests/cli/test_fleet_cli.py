@@ -119,3 +119,16 @@ def test_verify_json_and_jsonl_together_is_a_usage_error(
 ) -> None:
     code, _, err = run(["verify", "--json", "--jsonl", str(fleet_logs[0])], capsys)
     assert code == 2 and err.startswith("error: --json and --jsonl")
+
+
+def test_an_examples_folder_that_is_a_file_is_one_error_line(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    args = ["fuzz", "--examples", "5", "--out", str(tmp_path), "--examples-db", str(blocker)]
+    code, out, err = run(args, capsys)
+    assert (code, out) == (2, "") and err.startswith("error: ") and err.count("\n") == 1
+    assert "--examples-db" in err
+    code, out, err = run([*args[:-1], str(blocker / "sub")], capsys)  # under a file
+    assert (code, out) == (2, "") and err.startswith("error: --examples-db ")

@@ -57,3 +57,10 @@ def test_a_file_that_is_not_a_ledger_is_refused_and_left_alone(tmp_path: Path) -
 def test_the_commit_is_a_full_hash_or_unknown() -> None:
     commit = source_commit()
     assert commit == "" or (len(commit) == 40 and int(commit, 16) >= 0)
+
+
+def test_a_ledger_in_a_missing_folder_or_named_as_a_folder_is_refused(tmp_path: Path) -> None:
+    with pytest.raises(YamabicoError, match="does not exist"):
+        Ledger(tmp_path / "nowhere" / "ledger.sqlite")
+    with pytest.raises(YamabicoError, match="is a folder"):
+        Ledger(tmp_path)

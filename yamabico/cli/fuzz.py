@@ -237,7 +237,10 @@ def fuzz(
     campaign_hash, commit = config_hash(config), source_commit()
     skip = frozenset(ledger.passed(COMMAND, campaign_hash, commit)) if resume else frozenset()
     if examples_db is not None:
-        examples_db.mkdir(parents=True, exist_ok=True)
+        try:
+            examples_db.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise YamabicoError(f"--examples-db {examples_db}: {exc.strerror}") from None
     # Commands must stay on one line to be copied; piped, no colour and no padding.
     out = Console(soft_wrap=True, highlight=False, no_color=not stdout_is_terminal())
     err = Console(stderr=True)

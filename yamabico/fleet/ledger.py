@@ -28,6 +28,7 @@ from types import TracebackType
 
 from yamabico import __version__
 from yamabico.errors import YamabicoError
+from yamabico.outputs import check_folder
 
 #: Where a campaign's ledger is, relative to its output folder.
 LEDGER_NAME = "ledger.sqlite"
@@ -101,8 +102,8 @@ class Ledger:
         self.path = Path(path)
         if not create and not self.path.is_file():
             raise YamabicoError(f"no ledger at {self.path} (a campaign writes one: yamabico fuzz)")
-        if self.path.is_dir():
-            raise YamabicoError(f"ledger {self.path} is a folder; give a file name")
+        if create:
+            check_folder(self.path, what="ledger")  # a folder, a missing or read-only folder
         try:
             self._db = sqlite3.connect(self.path)
             self._db.execute(_SCHEMA)
