@@ -74,7 +74,7 @@ AGAINST_AN_INPUT: list[tuple[str, list[str], str]] = [
 
 #: Commands that write no file a user names (fuzz writes counterexample-<hash> files
 #: into --out: a name that depends only on the machine, never an input's).
-NO_OUTPUT_FILE = {"info", "reproduce", "scenarios", "fuzz", "timing", "explore"}
+NO_OUTPUT_FILE = {"info", "reproduce", "scenarios", "fuzz", "timing", "explore", "ledger"}
 
 
 @pytest.mark.parametrize(

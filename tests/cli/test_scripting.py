@@ -57,6 +57,7 @@ def commands(log: Path, tmp: Path) -> list[list[str]]:
         ["reproduce", str(log)],
         ["scenarios"],
         ["fuzz", "--examples", "5", "--out", str(tmp / "f")],
+        ["ledger", str(tmp / "f" / "ledger.sqlite")],  # what the fuzz campaign above wrote
         ["replay", str(log), "--save", str(tmp / "x.rrd")],
         ["export", str(log), "--perfetto", str(tmp / "x.pftrace"), "--no-verify"],
         ["timing", str(log)],

@@ -16,6 +16,7 @@ flight, so a stream of thousands of logs is never all submitted at once.
 
 from __future__ import annotations
 
+import logging
 from collections import deque
 from collections.abc import Callable, Iterable, Iterator
 from types import TracebackType
@@ -71,6 +72,8 @@ class DaskEngine:
                     processes=True,
                     host="127.0.0.1",
                     dashboard_address=None,
+                    # Not the nannies' warnings when workers are stopped at the end.
+                    silence_logs=logging.ERROR,
                 )
                 self._client: Any = Client(self._cluster)  # type: ignore[no-untyped-call]
             else:
