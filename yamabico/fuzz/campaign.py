@@ -1,10 +1,12 @@
 """A fuzz campaign: generate machines, run them, audit every run, shrink a failure.
 
 Each example is a whole machine (:func:`yamabico.fuzz.strategies.machines`),
-run on the kernel into a :class:`~yamabico.fuzz.budget.BudgetSink` and audited
-in memory (:func:`audit`) by :func:`yamabico.verify.verify` (no MCAP on the hot
-path), then compared, PU by PU and event kind by event kind, with the reference
-model of the whole machine (:mod:`yamabico.fuzz.machine_model`). A kernel
+run on the kernel into a :class:`~yamabico.fuzz.budget.BudgetSink` (which keeps
+the kernel's compact records and builds the event Structs once, when read) and
+audited in memory (:func:`audit`) by :func:`yamabico.verify.verify` (no MCAP on
+the hot path), then compared, PU by PU and event kind by event kind, with the
+reference model of the whole machine (:mod:`yamabico.fuzz.machine_model`), the
+observations read from the records; the survey of situations reads them too. A kernel
 exception is a failure too, and so is a run that does not end within its event
 budget (:mod:`yamabico.fuzz.budget`).
 
@@ -52,9 +54,11 @@ from yamabico.fuzz.machine_model import (
     observe_machine,
     occupancy_difference,
 )
+from yamabico.fuzz.observed import observe_records
 from yamabico.fuzz.reduce import reduce
 from yamabico.fuzz.scenario import FuzzScenario, build_machine
 from yamabico.fuzz.situations import survey
+from yamabico.fuzz.situations_records import survey_records
 from yamabico.fuzz.strategies import GenConfig, machines
 from yamabico.kernel import Machine
 from yamabico.trace.events import Event
@@ -98,6 +102,8 @@ class Outcome:
     events: list[Event]
     failed: list[str]  # ids of failed invariants, KERNEL_ERROR, MODEL_AGREEMENT
     reasons: list[str]  # one sentence per failure, with the seq where it shows
+    #: The kernel's batches of records the events were built from (None: not kept).
+    batches: list[tuple[int, list[Any]]] | None = None
 
     @property
     def ok(self) -> bool:
@@ -132,7 +138,8 @@ def run_example(
         busy = kernel_occupancy(m)
     except RunDidNotEnd as exc:
         where = f" (stopped at seq {exc.seq}, t={exc.t_us} us)" if exc.seq >= 0 else ""
-        return Outcome(scenario, sink.events, [RUN_ENDS], [f"{RUN_ENDS}: {exc.what}{where}"])
+        why = [f"{RUN_ENDS}: {exc.what}{where}"]
+        return Outcome(scenario, sink.events, [RUN_ENDS], why, sink.batches())
     except Exception as exc:  # a kernel bug: the run stops loudly, and that is a finding
         failed.append(KERNEL_ERROR)
         at = sink.events[-1].seq + 1 if sink.events else 0
@@ -146,8 +153,9 @@ def run_example(
         model=model and not failed,
         busy_us=busy,
         props=props,
+        batches=sink.batches(),
     )
-    return Outcome(scenario, sink.events, failed + failed_audit, reasons + why)
+    return Outcome(scenario, sink.events, failed + failed_audit, reasons + why, sink.batches())
 
 
 def kernel_occupancy(m: Machine) -> dict[str, int]:
@@ -166,6 +174,7 @@ def audit(
     model: bool = True,
     busy_us: dict[str, int] | None = None,
     props: Sequence[Property] = (),
+    batches: Sequence[tuple[int, list[Any]]] | None = None,
 ) -> tuple[list[str], list[str]]:
     """The audit of one finished run: ``(failed ids, one reason each)``.
 
@@ -173,6 +182,8 @@ def audit(
     all hold, the comparison with the reference model: the events, and the
     running time the kernel counted (``busy_us``, :func:`kernel_occupancy`) if
     given. Further checks of a run go here, each adding its ids and reasons.
+    ``batches``, the kernel's records of the same run if kept, spare the comparison
+    the reading of ``events``.
     """
     failed: list[str] = []
     reasons: list[str] = []
@@ -191,7 +202,8 @@ def audit(
                 reasons.append(f"{p.id}: {p.violations[0]}" if p.violations else p.id)
     if model and not failed:
         reference = MachineModel(scenario)
-        diff = first_difference(observe_machine(events), reference.run())
+        seen = observe_records(batches) if batches is not None else observe_machine(events)
+        diff = first_difference(seen, reference.run())
         if diff is None and busy_us is not None:
             diff = occupancy_difference(busy_us, reference.occupancy())
         if diff is not None:
@@ -351,7 +363,10 @@ def run_campaign(
             model=config.model,
             props=config.props,
         )
-        seen = survey(scenario, outcome.events)
+        if outcome.batches is not None:
+            seen = survey_records(scenario, outcome.batches)
+        else:
+            seen = survey(scenario, outcome.events)
         # Steer towards the boundaries: full pools, long lines on the links.
         target(seen.peak_pool, label="peak pool use")
         # Capped: three behind the wire is the corner; longer lines only cost time.

@@ -1,6 +1,7 @@
 """What a run did, per PU and kind by kind: the part the reference model predicts.
 
-:func:`observe_machine` reads it from a kernel trace;
+:func:`observe_machine` reads it from a kernel trace (:func:`observe_records`
+from the kernel's compact records, with no event built);
 :class:`~yamabico.fuzz.machine_model.MachineModel` builds it by running the
 machine's rules; :func:`first_difference` names the first event where the two
 disagree. Observations are kept per PU: events of one PU at one instant come in
@@ -11,8 +12,11 @@ from __future__ import annotations
 
 from collections.abc import Iterable
 from dataclasses import dataclass, field, fields
+from typing import Any
 
+from yamabico.trace import records as rec
 from yamabico.trace.events import (
+    OK,
     BufAlloc,
     BufFree,
     Event,
@@ -70,6 +74,68 @@ def observe_machine(events: Iterable[Event]) -> dict[str, PuObserved]:
             o.links.append(("rx", e.t, e.msg, e.from_pu))
         elif isinstance(e, Fault):
             o.faults.append((e.t, e.pid))
+    return out
+
+
+def observe_records(batches: Iterable[tuple[int, list[Any]]]) -> dict[str, PuObserved]:
+    """The per-PU observations of a run, read from the kernel's batches of records.
+
+    The same as ``observe_machine`` over the events the records stand for
+    (``yamabico.trace.records`` gives each record's layout), without building them.
+    """
+    out: dict[str, PuObserved] = {}
+    buf_msg: dict[int, int] = {}
+    width = rec.WIDTH
+    r_state, r_wait, r_send, r_msg_send = rec.R_STATE, rec.R_WAIT, rec.R_SEND, rec.R_MSG_SEND
+    r_deliver, r_receive, r_alloc, r_free = (
+        rec.R_MSG_DELIVER,
+        rec.R_MSG_RECEIVE,
+        rec.R_BUF_ALLOC,
+        rec.R_BUF_FREE,
+    )
+    r_compute, r_send_to, r_alarm, r_svc = rec.R_COMPUTE, rec.R_SEND_TO, rec.R_ALARM, rec.R_SVC
+    r_tx, r_rx, r_fault = rec.R_LINK_TX, rec.R_LINK_RX, rec.R_FAULT
+    for _seq, r in batches:
+        i, end = 0, len(r)
+        while i < end:
+            code = r[i]
+            pu = r[i + 2]
+            o = out.get(pu)
+            if o is None:
+                o = out[pu] = PuObserved()
+            t = r[i + 1]
+            if code == r_state:
+                o.states.append((t, r[i + 3], r[i + 4], r[i + 5], r[i + 6]))
+            elif code == r_wait:
+                o.svcs.append((t, r[i + 3], "wait", OK))
+            elif code == r_send:
+                o.svcs.append((t, r[i + 3], "send", r[i + 7]))
+            elif code == r_msg_send:
+                o.sends.append((t, r[i + 3], r[i + 4], r[i + 5], r[i + 6], r[i + 7].hex()))
+            elif code == r_deliver:
+                o.delivers.append((t, r[i + 3], r[i + 4]))
+            elif code == r_receive:
+                o.receives.append((t, r[i + 3], r[i + 4]))
+            elif code == r_alloc:
+                buf_msg[r[i + 3]] = r[i + 5]
+                o.buffers.append(("alloc", t, r[i + 5]))
+            elif code == r_free:
+                o.buffers.append(("free", t, buf_msg.get(r[i + 3], -1)))
+            elif code == r_compute:
+                o.svcs.append((t, r[i + 3], "compute", r[i + 5]))
+            elif code == r_send_to:
+                o.svcs.append((t, r[i + 3], "send", r[i + 8]))
+            elif code == r_alarm:
+                o.svcs.append((t, r[i + 3], "alarm", r[i + 6]))
+            elif code == r_svc:
+                o.svcs.append((t, r[i + 3], r[i + 4], r[i + 6]))
+            elif code == r_tx:
+                o.links.append(("tx", t, r[i + 3], r[i + 5]))
+            elif code == r_rx:
+                o.links.append(("rx", t, r[i + 3], r[i + 5]))
+            elif code == r_fault:
+                o.faults.append((t, r[i + 3]))
+            i += width[code]
     return out
 
 
