@@ -11,7 +11,8 @@ exception is a failure too, and so is a run that does not end within its event
 budget (:mod:`yamabico.fuzz.budget`).
 
 Determinism (``--seed``): the campaign is one Hypothesis ``@given`` test run
-outside pytest with ``@seed(seed)``, no example database and only the
+outside pytest with ``@seed(seed)``, no example database (unless ``--examples-db``
+shares one between workers, see docs/fleet.md) and only the
 ``generate``, ``target`` and ``shrink`` phases, no deadline and no health checks, so no
 wall-clock time and no state from earlier runs reaches the choice of examples.
 The same seed gives the same examples, the same first failure and the same
