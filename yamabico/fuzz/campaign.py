@@ -11,7 +11,8 @@ exception is a failure too, and so is a run that does not end within its event
 budget (:mod:`yamabico.fuzz.budget`).
 
 Determinism (``--seed``): the campaign is one Hypothesis ``@given`` test run
-outside pytest with ``@seed(seed)``, no example database and only the
+outside pytest with ``@seed(seed)``, no example database (unless ``--examples-db``
+shares one between workers, see docs/fleet.md) and only the
 ``generate``, ``target`` and ``shrink`` phases, no deadline and no health checks, so no
 wall-clock time and no state from earlier runs reaches the choice of examples.
 The same seed gives the same examples, the same first failure and the same
@@ -44,6 +45,7 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, Final
 
 from hypothesis import HealthCheck, Phase, Verbosity, given, seed, settings, target
+from hypothesis.database import ExampleDatabase
 
 from yamabico.fuzz.budget import BudgetSink, RunDidNotEnd, watchdog
 from yamabico.fuzz.coverage import Coverage
@@ -242,6 +244,7 @@ class CampaignResult:
     failure: Outcome | None = None  # the shrunk counterexample
     found_at: int | None = None  # the example (1-based) that first failed
     shrinks: int = 0
+    resumed: int = 0  # examples not run again: they passed before (``fuzz --resume``)
 
     @property
     def ok(self) -> bool:
@@ -304,9 +307,19 @@ class _Found(Exception):
 
 
 def run_campaign(
-    config: CampaignConfig, *, on_progress: Callable[[Progress], None] | None = None
+    config: CampaignConfig,
+    *,
+    on_progress: Callable[[Progress], None] | None = None,
+    database: ExampleDatabase | None = None,
 ) -> CampaignResult:
-    """Run a campaign; on a failure, shrink it and return the smallest machine found."""
+    """Run a campaign; on a failure, shrink it and return the smallest machine found.
+
+    With a ``database`` (``fuzz --examples-db``: a folder shared by the workers),
+    the failures saved there by any campaign are replayed first (Hypothesis's
+    ``reuse`` phase) and this campaign's failures are saved for the others; the
+    campaign then depends on what the folder holds, not on its seed alone.
+    """
+    phases = (Phase.generate, Phase.target, Phase.shrink)
     coverage = Coverage()
     result = CampaignResult(config, 0, 0.0, coverage)
     start = time.perf_counter()
@@ -327,19 +340,20 @@ def run_campaign(
                 )
             )
 
-    @seed(config.seed)
+    # @settings outside @seed: @seed sets database=None on the settings it finds.
     @settings(
         settings.get_profile("default"),  # not whatever profile a test suite loaded
         max_examples=config.examples,
-        database=None,
+        database=database,
         deadline=None,
         derandomize=False,
-        phases=(Phase.generate, Phase.target, Phase.shrink),
+        phases=phases if database is None else (Phase.reuse, *phases),
         suppress_health_check=list(HealthCheck),
         verbosity=Verbosity.quiet,
         report_multiple_bugs=False,
         print_blob=False,
     )
+    @seed(config.seed)
     @given(machines(config.gen))
     def campaign(scenario: FuzzScenario) -> None:
         scenario = dataclasses.replace(scenario, max_events=config.max_events)
