@@ -177,12 +177,15 @@ class PropsChecker:
                 nxt = d
         self._next_deadline = nxt
 
-    def _dispatch(self, ms: list[Monitor], topic: str, rec: dict[str, Any], pt: Point) -> None:
-        for m in ms:
-            m.on(topic, rec, pt)
-            d = m.next_deadline
-            if d is not None and (self._next_deadline is None or d < self._next_deadline):
-                self._next_deadline = d
+    def _dispatch(
+        self, entries: list[tuple[Monitor, int]], topic: str, rec: dict[str, Any], pt: Point
+    ) -> None:
+        for m, roles in entries:
+            if roles & m.live:
+                m.on(topic, rec, pt)
+                d = m.next_deadline
+                if d is not None and (self._next_deadline is None or d < self._next_deadline):
+                    self._next_deadline = d
 
     def event(self, ev: Event) -> None:
         """One kernel event."""
@@ -209,9 +212,11 @@ class PropsChecker:
         self._seen.add(kind)
         index = self._index.get(kind)
         if index is not None:
-            ms = index.select(rec)
-            if ms:  # most messages concern no monitor: no point to make
-                self._dispatch(ms, kind, rec, Point(seq, t, ev.pu, _PID[cls](ev)))
+            entries = index.select(rec)
+            for m, roles in entries:
+                if roles & m.live:  # most messages concern no monitor now: no point to make
+                    self._dispatch(entries, kind, rec, Point(seq, t, ev.pu, _PID[cls](ev)))
+                    break
 
     def sample(self, topic: str, t_us: int, obj: Any) -> None:
         """One ``/sim/*`` sample recorded at ``t_us``."""
@@ -254,35 +259,51 @@ _CACHE_MAX = 4096
 
 
 class _Index:
-    """Which monitors of one topic an event can concern, by the values it has.
+    """Which monitors of one topic an event can concern, and in which roles, by the
+    values it has.
 
-    A monitor whose every event on the topic requires some ``field = "text"`` (a
-    ``dst_name = "CD"``) is shown only the events with such a value; the others see
-    every event of the topic. The monitors come back in their order, each once.
+    A matcher that requires some ``field = "text"`` (a ``dst_name = "CD"``) can match
+    only the events with that value; the others can match every event of the topic.
+    :meth:`select` gives, for an event, each monitor one of whose matchers it can
+    match, with the roles (:data:`~yamabico.props.monitors.ACTIVATOR`, ...) of those
+    matchers, in the monitors' order; the checker shows the event to a monitor only
+    if one of those roles is :attr:`~yamabico.props.monitors.Monitor.live`.
     """
 
     def __init__(self, topic: str, monitors: list[Monitor]) -> None:
-        self.always: list[Monitor] = []
-        self.by_value: dict[tuple[str, str], list[Monitor]] = {}
-        self.order = {id(m): i for i, m in enumerate(monitors)}
+        self.monitors = monitors
+        #: Per monitor, the roles of its matchers that can match any event of the topic.
+        self.always: list[int] = [0] * len(monitors)
+        #: ``(field, "text")`` -> (monitor's position, roles) of the matchers requiring it.
+        self.by_value: dict[tuple[str, str], list[tuple[int, int]]] = {}
         fields: list[str] = []
-        for m in monitors:
-            keys = [r.key for r in m.roles() if r.topic == topic]
-            if not keys or any(k is None for k in keys):
-                self.always.append(m)
-                continue
-            for key in dict.fromkeys(k for k in keys if k is not None):
-                self.by_value.setdefault(key, []).append(m)
+        for i, m in enumerate(monitors):
+            for matcher, role in m.role_matchers():
+                if matcher.topic != topic:
+                    continue
+                key = matcher.key
+                if key is None:
+                    self.always[i] |= role
+                    continue
+                self.by_value.setdefault(key, []).append((i, role))
                 if key[0] not in fields:
                     fields.append(key[0])
         self.fields = tuple(fields)
+        self._every = self._entries([0] * len(monitors))
         #: The answer per tuple of the fields' values (process names, commands: few).
-        self._cache: dict[Any, list[Monitor]] = {}
+        self._cache: dict[Any, list[tuple[Monitor, int]]] = {}
 
-    def select(self, rec: dict[str, Any]) -> list[Monitor]:
-        """The monitors to show ``rec``."""
+    def _entries(self, masks: list[int]) -> list[tuple[Monitor, int]]:
+        return [
+            (m, mask | always)
+            for m, mask, always in zip(self.monitors, masks, self.always, strict=True)
+            if mask | always
+        ]
+
+    def select(self, rec: dict[str, Any]) -> list[tuple[Monitor, int]]:
+        """The monitors ``rec`` can concern, each with the roles it can play for it."""
         if not self.fields:
-            return self.always
+            return self._every
         try:
             values = tuple(map(rec.get, self.fields))
             found = self._cache.get(values)
@@ -294,15 +315,11 @@ class _Index:
                 self._cache[values] = found
         return found
 
-    def _select(self, rec: dict[str, Any]) -> list[Monitor]:
-        found: list[Monitor] = []
+    def _select(self, rec: dict[str, Any]) -> list[tuple[Monitor, int]]:
+        masks = [0] * len(self.monitors)
         for f in self.fields:
             value = rec.get(f)
             if isinstance(value, str):
-                found.extend(self.by_value.get((f, value), ()))
-        if not found:
-            return self.always
-        if self.always or len(found) > 1:
-            unique = {id(m): m for m in (*self.always, *found)}
-            return sorted(unique.values(), key=lambda m: self.order[id(m)])
-        return found
+                for i, role in self.by_value.get((f, value), ()):
+                    masks[i] |= role
+        return self._entries(masks)

@@ -16,19 +16,35 @@ there). Both follow HPL's meaning (``docs/properties.md`` has the decisions):
 
 Monitors are incremental: :meth:`Monitor.on` takes one event, :meth:`Monitor.expire`
 advances the clock, :meth:`Monitor.finish` ends the log. They never look back.
+
+A monitor says which of its roles an event can still matter for (:attr:`Monitor.live`,
+bits of :data:`ACTIVATOR`, :data:`TERMINATOR`, :data:`TRIGGER`, :data:`ANSWER`): a
+closed ``after`` scope waits for its activator only, a ``causes`` with nothing pending
+for its trigger only, a ``some`` that has found its event for nothing but its scope's
+end. The checker shows a monitor an event only if a role the event can play is live;
+an event shown to it that it does not need would change nothing.
 """
 
 from __future__ import annotations
 
 from collections import deque
 from collections.abc import Callable
-from typing import Any
+from typing import Any, Final
 
 from yamabico.props import language as L
 from yamabico.props.compiler import Matcher, _get, compile_events
 from yamabico.props.report import MAX_STORED, Point, PropertyResult, Witness
 
 Rec = dict[str, Any]
+
+
+#: Roles an event plays for a monitor (bits): the scope's activator and terminator,
+#: the pattern's first event (the trigger) and its second (the answer, the required
+#: predecessor, the forbidden event).
+ACTIVATOR: Final = 1
+TERMINATOR: Final = 2
+TRIGGER: Final = 4
+ANSWER: Final = 8
 
 
 def fmt_us(us: int) -> str:
@@ -105,7 +121,46 @@ class Monitor:
         self.open = False
         self.open_at: Point | None = None
         self.next_deadline: int | None = None
+        #: The roles an event can still matter for (bits); kept by :meth:`_set_live`.
+        self.live = 0
         self._reset()
+        self._set_live()
+
+    def role_matchers(self) -> tuple[tuple[Matcher, int], ...]:
+        """Every matcher of the property with its role (:data:`ACTIVATOR`, ...)."""
+        return (
+            *((m, ACTIVATOR) for m in self.activator),
+            *((m, TERMINATOR) for m in self.terminator),
+            *((m, TRIGGER) for m in self.binder),
+            *((m, ANSWER) for m in self.other),
+        )
+
+    def _set_live(self) -> None:
+        """Work out :attr:`live` from the scope and the pattern's state.
+
+        Closed, a scope needs its activator if it may (re)open (``after P until Q`` at
+        each P, ``after P`` at the first); open, its terminator and the pattern's
+        events: a response's answers only while a trigger is pending, a prevention's
+        forbidden events only while a trigger is remembered, an existence's event only
+        until it is found (or its deadline passed).
+        """
+        if not self.open:
+            reopen = self.scope_kind == L.AFTER_UNTIL or not self.opened
+            self.live = ACTIVATOR if self.activator and reopen else 0
+            return
+        live = TERMINATOR if self.terminator else 0
+        kind = self.kind
+        if kind == L.RESPONSE:
+            live |= TRIGGER | ANSWER if self.pending else TRIGGER
+        elif kind == L.PREVENTION:
+            live |= TRIGGER | ANSWER if self.history else TRIGGER
+        elif kind == L.PRECEDENCE:
+            live |= TRIGGER | ANSWER  # every possible predecessor is remembered
+        elif kind == L.EXISTENCE:
+            live |= 0 if self.found or self.done else TRIGGER
+        else:
+            live |= TRIGGER
+        self.live = live
 
     # -- the scope ---------------------------------------------------------
 
@@ -113,6 +168,7 @@ class Monitor:
         """The log's first event: ``globally`` and ``until`` open here."""
         if self.prop.scope.kind in (L.GLOBALLY, L.UNTIL):
             self._open(first)
+        self._set_live()
 
     def on(self, topic: str, rec: Rec, pt: Point) -> None:
         """One event of one of :attr:`topics`, in log order (after :meth:`expire`)."""
@@ -121,8 +177,7 @@ class Monitor:
                 self._close(pt)
                 if self.scope_kind == L.AFTER_UNTIL and _matches(self.activator, topic, rec, None):
                     self._open(pt)
-                return
-            if topic in self.pattern_topics:
+            elif topic in self.pattern_topics:
                 self._event(topic, rec, pt)
         elif (
             self.activator
@@ -130,6 +185,7 @@ class Monitor:
             and _matches(self.activator, topic, rec, None)
         ):
             self._open(pt)
+        self._set_live()
 
     def _open(self, pt: Point) -> None:
         self.open = True
@@ -281,6 +337,7 @@ class Monitor:
                         deadline,
                         deadline=deadline,
                     )
+                self._set_live()
             return
         pending = self.pending
         while pending and pending[0][0] is not None and pending[0][0] < t:
@@ -294,6 +351,7 @@ class Monitor:
                 bound=self._bound(a_pt),
             )
         self._set_deadline()
+        self._set_live()
 
     def roles(self) -> tuple[Matcher, ...]:
         """Every matcher of the property: scope and pattern events."""
