@@ -36,6 +36,7 @@ def _pid_of(cls: type) -> Callable[[Any], int | None]:
 
 
 _PID: dict[type, Callable[[Any], int | None]] = {cls: _pid_of(cls) for cls in EVENT_TYPES}
+_NO_FIELDS: dict[str, Any] = {}
 
 
 class PropsChecker:
@@ -208,15 +209,32 @@ class PropsChecker:
         self._last_t = t
         if kind not in self._kinds:
             return
-        rec = ctx.lean(ev, kind)
         self._seen.add(kind)
         index = self._index.get(kind)
-        if index is not None:
-            entries = index.select(rec)
-            for m, roles in entries:
-                if roles & m.live:  # most messages concern no monitor now: no point to make
-                    self._dispatch(entries, kind, rec, Point(seq, t, ev.pu, _PID[cls](ev)))
-                    break
+        if kind in topics.MESSAGE_KINDS:
+            sent = ctx.message_head(ev, kind)
+            if index is None:
+                return
+            if index.by_head:
+                # Which monitors the message concerns is told by its head fields (names,
+                # key): the rest of its fields are made only for the few it concerns now.
+                entries = index.select(sent[0] if sent is not None else _NO_FIELDS)
+                for m, roles in entries:
+                    if roles & m.live:
+                        rec = ctx.message_rec(ev, kind, sent)
+                        self._dispatch(entries, kind, rec, Point(seq, t, ev.pu, _PID[cls](ev)))
+                        break
+                return
+            rec = ctx.message_rec(ev, kind, sent)
+        elif index is None:
+            return
+        else:
+            rec = ctx.lean(ev, kind)
+        entries = index.select(rec)
+        for m, roles in entries:
+            if roles & m.live:  # most events concern no monitor now: no point to make
+                self._dispatch(entries, kind, rec, Point(seq, t, ev.pu, _PID[cls](ev)))
+                break
 
     def sample(self, topic: str, t_us: int, obj: Any) -> None:
         """One ``/sim/*`` sample recorded at ``t_us``."""
@@ -289,6 +307,8 @@ class _Index:
                 if key[0] not in fields:
                     fields.append(key[0])
         self.fields = tuple(fields)
+        #: Whether a message's head fields (names, key) hold every field the index reads.
+        self.by_head = set(fields) <= topics.HEAD_FIELDS
         self._every = self._entries([0] * len(monitors))
         #: The answer per tuple of the fields' values (process names, commands: few).
         self._cache: dict[Any, list[tuple[Monitor, int]]] = {}

@@ -138,8 +138,13 @@ def nearest_wall(px: float, py: float, walls: list[Segment]) -> float:
 #: Fields a lean record may hold undecoded (a :class:`Lazy`), read through ``_get``.
 LAZY_FIELDS: Final = frozenset({"args"})
 _NAMED: Final = frozenset({"src", "dst", "src_name", "dst_name"})
+#: A message's fields that depend only on its sender, receiver and key (and the names).
+HEAD_FIELDS: Final = _NAMED | {"key"}
 _NO_FIELDS: Final[dict[str, Any]] = {}
 Tables = dict[tuple[str, int], frozenset[tuple[str, int]]]
+#: A sent message as its later events need it: its head fields (shared, never changed),
+#: its ``msg_send``, and the process tables of its time (names, children, servers).
+Sent = tuple[dict[str, Any], MsgSend, dict[tuple[str, int], str], Tables, Tables]
 
 
 def _decode_args(
@@ -250,6 +255,13 @@ class Context:
         self.children: dict[tuple[str, int], frozenset[tuple[str, int]]] = {}
         self.servers: dict[tuple[str, int], frozenset[tuple[str, int]]] = {}
         self.messages: dict[int, dict[str, Any]] = {}
+        #: Messages sent and not yet received, for their later events (the lean path).
+        self._sent: dict[int, Sent] = {}
+        #: A message's head fields per (src_pu, src_pid, dst_pu, dst_pid, key), for the
+        #: names as they are now (forgotten at each ``proc`` event).
+        self._heads: dict[tuple[str, int, str, int, int | None], dict[str, Any]] = {}
+        self._head_want = self._message_want & HEAD_FIELDS
+        self._tail_want = self._message_want - HEAD_FIELDS
         self.walls: list[Segment] = []
         self.radius = 0.0
         self.exit: list[float] | None = None
@@ -263,6 +275,7 @@ class Context:
         self.names = {**self.names, addr: ev.name}
         self.children = {**self.children, addr: frozenset((a[0], a[1]) for a in ev.children)}
         self.servers = {**self.servers, addr: frozenset((a[0], a[1]) for a in ev.servers)}
+        self._heads = {}
 
     def name(self, pu: str, pid: int) -> str:
         """A process's name; ``RCS`` for pid 0, the pid as text when unknown."""
@@ -349,9 +362,7 @@ class Context:
         (all of them when it is None): the same values."""
         if self.fields is None:
             return self.kernel(ev)
-        plan = self._plans.get(kind)
-        if plan is None:
-            plan = self._plans[kind] = _Plan(kind, self._want(kind))
+        plan = self._plan(kind)
         rec: dict[str, Any]
         if plan.getter is None:
             rec = {}
@@ -370,17 +381,76 @@ class Context:
                 if "process" in plan.want:
                     rec["process"] = f"{ev.pu}/{name}"
         if plan.message:
-            if isinstance(ev, MsgSend):
-                fields = self._lean_message(ev, self._message_want)
-                if self.join:
-                    self.messages[ev.msg] = fields
-            else:
-                msg: int = ev.msg  # type: ignore[union-attr,assignment]
-                fields = self.messages.get(msg, _NO_FIELDS)
-                if kind == "msg_receive":
-                    self.messages.pop(msg, None)
-            rec.update(fields)
+            self._add_message(rec, self.message_head(ev, kind))
         return rec
+
+    def message_head(self, ev: Event, kind: str) -> Sent | None:
+        """A message event's :data:`Sent` (None: a later event of a message never sent);
+        on ``msg_send`` it is remembered for the message's later events (when joined),
+        on ``msg_receive`` forgotten. Call it once per message event, in log order.
+
+        Its head fields (names, key, the ones some property reads) are enough to tell
+        which monitors the event concerns; :meth:`message_rec` builds the rest.
+        """
+        if kind == "msg_send":
+            send: MsgSend = ev  # type: ignore[assignment]
+            ident = (send.src_pu, send.src_pid, send.dst_pu, send.dst_pid, send.key)
+            head = self._heads.get(ident)
+            if head is None:
+                head = self._heads[ident] = self._lean_message(send, self._head_want)
+            sent = (head, send, self.names, self.children, self.servers)
+            if self.join:
+                self._sent[send.msg] = sent
+            return sent
+        msg: int = ev.msg  # type: ignore[union-attr,assignment]
+        if kind == "msg_receive":
+            return self._sent.pop(msg, None)
+        return self._sent.get(msg)
+
+    def message_rec(self, ev: Event, kind: str, sent: Sent | None) -> dict[str, Any]:
+        """:meth:`lean` of a message event whose :meth:`message_head` was ``sent``."""
+        plan = self._plan(kind)
+        rec: dict[str, Any]
+        if plan.getter is None:
+            rec = {}
+        elif len(plan.names) == 1:
+            rec = {plan.names[0]: plan.getter(ev)}
+        else:
+            rec = dict(zip(plan.names, plan.getter(ev), strict=True))
+        if plan.kind_field:
+            rec["kind"] = kind
+        if plan.named:
+            pid: int = ev.pid  # type: ignore[union-attr]
+            name = self.name(ev.pu, pid)
+            if "name" in plan.want:
+                rec["name"] = name
+            if "process" in plan.want:
+                rec["process"] = f"{ev.pu}/{name}"
+        self._add_message(rec, sent)
+        return rec
+
+    def _add_message(self, rec: dict[str, Any], sent: Sent | None) -> None:
+        """The message's fields some property reads, in :meth:`message_fields`' order."""
+        if sent is None:
+            return
+        head, send, names, children, servers = sent
+        rec.update(head)
+        want = self._tail_want
+        if want:
+            if "len" in want:
+                rec["len"] = send.len
+            if "data" in want:
+                rec["data"] = send.data
+            if "args" in want:
+                # The tables of the message's time: note_proc replaces them rather than
+                # changing them, so a later proc event cannot change what it decodes to.
+                rec["args"] = Lazy(names, children, servers, send)
+
+    def _plan(self, kind: str) -> _Plan:
+        plan = self._plans.get(kind)
+        if plan is None:
+            plan = self._plans[kind] = _Plan(kind, self._want(kind))
+        return plan
 
     def _want(self, kind: str) -> frozenset[str]:
         assert self.fields is not None
