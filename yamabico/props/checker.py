@@ -218,7 +218,13 @@ class PropsChecker:
             if index.by_head:
                 # Which monitors the message concerns is told by its head fields (names,
                 # key): the rest of its fields are made only for the few it concerns now.
-                entries = index.select(sent[0] if sent is not None else _NO_FIELDS)
+                if sent is None:
+                    entries = index.select(_NO_FIELDS)
+                else:
+                    answers = sent[1]  # per head (sender, receiver, key, names of now)
+                    entries = answers.get(kind)
+                    if entries is None:
+                        entries = answers[kind] = index.select(sent[0])
                 for m, roles in entries:
                     if roles & m.live:
                         rec = ctx.message_rec(ev, kind, sent)

@@ -34,6 +34,7 @@ from typing import Any, Final
 import msgspec
 
 from yamabico.props import messages
+from yamabico.props.clearance import Walls, segment
 from yamabico.trace.events import KINDS, Event, MsgSend, Proc
 
 _COMMON_DERIVED: Final = ("kind", "process", "name")
@@ -112,29 +113,6 @@ def check_field(topic: str, path: tuple[str, ...]) -> str | None:
     return f"{topic}'s field {top!r} has no sub-field {'.'.join(path[1:])!r}"
 
 
-Segment = tuple[float, float, float, float, float]  # x1, y1, dx, dy, 1 / length^2
-
-
-def _segment(wall: list[float]) -> Segment:
-    x1, y1, x2, y2 = (float(v) for v in wall)
-    dx, dy = x2 - x1, y2 - y1
-    span = dx * dx + dy * dy
-    return (x1, y1, dx, dy, 0.0 if span == 0.0 else 1.0 / span)
-
-
-def nearest_wall(px: float, py: float, walls: list[Segment]) -> float:
-    """The exact distance from ``(px, py)`` to the nearest wall segment [m]."""
-    best = math.inf
-    for x1, y1, dx, dy, inv in walls:  # one loop, no calls: once per pose sample
-        u = ((px - x1) * dx + (py - y1) * dy) * inv
-        u = 0.0 if u < 0.0 else 1.0 if u > 1.0 else u
-        ex, ey = px - x1 - u * dx, py - y1 - u * dy
-        d2 = ex * ex + ey * ey
-        if d2 < best:
-            best = d2
-    return math.sqrt(best)
-
-
 #: Fields a lean record may hold undecoded (a :class:`Lazy`), read through ``_get``.
 LAZY_FIELDS: Final = frozenset({"args"})
 _NAMED: Final = frozenset({"src", "dst", "src_name", "dst_name"})
@@ -143,8 +121,12 @@ HEAD_FIELDS: Final = _NAMED | {"key"}
 _NO_FIELDS: Final[dict[str, Any]] = {}
 Tables = dict[tuple[str, int], frozenset[tuple[str, int]]]
 #: A sent message as its later events need it: its head fields (shared, never changed),
-#: its ``msg_send``, and the process tables of its time (names, children, servers).
-Sent = tuple[dict[str, Any], MsgSend, dict[tuple[str, int], str], Tables, Tables]
+#: a free dict for the checker's answers about that head (per topic, the monitors it
+#: concerns), its ``msg_send``, and the process tables of its time (names, children,
+#: servers).
+Sent = tuple[
+    dict[str, Any], dict[str, Any], MsgSend, dict[tuple[str, int], str], Tables, Tables
+]
 
 
 def _decode_args(
@@ -259,10 +241,12 @@ class Context:
         self._sent: dict[int, Sent] = {}
         #: A message's head fields per (src_pu, src_pid, dst_pu, dst_pid, key), for the
         #: names as they are now (forgotten at each ``proc`` event).
-        self._heads: dict[tuple[str, int, str, int, int | None], dict[str, Any]] = {}
+        self._heads: dict[
+            tuple[str, int, str, int, int | None], tuple[dict[str, Any], dict[str, Any]]
+        ] = {}
         self._head_want = self._message_want & HEAD_FIELDS
         self._tail_want = self._message_want - HEAD_FIELDS
-        self.walls: list[Segment] = []
+        self.walls = Walls([])
         self.radius = 0.0
         self.exit: list[float] | None = None
         self.last_seq = 0  # of the last kernel event (0 before the first)
@@ -395,10 +379,10 @@ class Context:
         if kind == "msg_send":
             send: MsgSend = ev  # type: ignore[assignment]
             ident = (send.src_pu, send.src_pid, send.dst_pu, send.dst_pid, send.key)
-            head = self._heads.get(ident)
-            if head is None:
-                head = self._heads[ident] = self._lean_message(send, self._head_want)
-            sent = (head, send, self.names, self.children, self.servers)
+            memo = self._heads.get(ident)
+            if memo is None:
+                memo = self._heads[ident] = (self._lean_message(send, self._head_want), {})
+            sent = (memo[0], memo[1], send, self.names, self.children, self.servers)
             if self.join:
                 self._sent[send.msg] = sent
             return sent
@@ -433,7 +417,7 @@ class Context:
         """The message's fields some property reads, in :meth:`message_fields`' order."""
         if sent is None:
             return
-        head, send, names, children, servers = sent
+        head, _answers, send, names, children, servers = sent
         rec.update(head)
         want = self._tail_want
         if want:
@@ -463,9 +447,9 @@ class Context:
         rec: dict[str, Any] = dict(obj) if isinstance(obj, dict) else {"value": obj}
         rec.setdefault("t", t_us)
         if topic == "/sim/world":
-            self.walls = [
-                _segment(w) for w in rec.get("walls", []) if isinstance(w, list) and len(w) == 4
-            ]
+            self.walls = Walls(
+                [segment(w) for w in rec.get("walls", []) if isinstance(w, list) and len(w) == 4]
+            )
             self.radius = float(rec.get("robot_radius", 0.0) or 0.0)
             ex = rec.get("exit")
             self.exit = ex if isinstance(ex, list) and len(ex) == 3 else None
@@ -473,7 +457,7 @@ class Context:
         elif topic == "/sim/pose" and self.pose_derived:
             x, y = float(rec.get("x", 0.0)), float(rec.get("y", 0.0))
             if self.walls:
-                d = nearest_wall(x, y, self.walls)
+                d = self.walls.nearest(x, y)
                 rec["wall_distance"] = d
                 rec["clearance"] = d - self.radius
             if self.exit is not None:
