@@ -24,7 +24,8 @@ Then the cost of properties in ``yamabico verify``: the 15 invariants alone
 (``verify_log``) against the invariants and the property set in the same read
 (``yamabico verify --props``). Goals: ``props`` at least 2x Reelay's events per
 second; the properties add at most 50 % to the audit's time. CPU time
-(``time.process_time``) and wall time, the best of ``--repeat``.
+(``time.process_time``) and wall time, the best of ``--repeat``, the two contenders of
+each comparison run in turn (a, b, a, b, ...).
 
     python bench/bench_props.py [--dir DIR] [--repeat 3]
 """
@@ -175,6 +176,21 @@ def best(repeat: int, fn: Callable[[], Any]) -> tuple[float, float, Any]:
     return min(runs, key=lambda r: r[0])
 
 
+def best_of_pair(
+    repeat: int, first: Callable[[], Any], second: Callable[[], Any]
+) -> tuple[tuple[float, float, Any], tuple[float, float, Any]]:
+    """:func:`best` of two contenders run in turn (a, b, a, b, ...): on a shared machine
+    both see the same load."""
+    runs: tuple[list[Any], list[Any]] = ([], [])
+    for _ in range(repeat):
+        for fn, out in ((first, runs[0]), (second, runs[1])):
+            c0, w0 = time.process_time(), time.perf_counter()
+            res = fn()
+            out.append((time.process_time() - c0, time.perf_counter() - w0, res))
+    a, b = (min(r, key=lambda x: x[0]) for r in runs)
+    return a, b
+
+
 def reelay_inputs(records: list[Any]) -> dict[str, list[dict[str, Any]]]:
     """Per property, the update dicts of the records of its topics (atoms computed)."""
     ctx = Context(join=True, pose_derived=True)
@@ -254,9 +270,10 @@ def main() -> None:
     def ours() -> Any:
         return PropsChecker(props).report_after(records)
 
-    p_cpu, p_wall, report = best(args.repeat, ours)
     a_cpu, a_wall, inputs = best(1, lambda: reelay_inputs(records))
-    r_cpu, r_wall, found = best(args.repeat, lambda: run_reelay(inputs))
+    (p_cpu, p_wall, report), (r_cpu, r_wall, found) = best_of_pair(
+        args.repeat, ours, lambda: run_reelay(inputs)
+    )
     updates = sum(len(v) for v in inputs.values())
     print(f"{'':28} {'cpu s':>8} {'wall s':>8} {'records/s':>12}")
     print(f"{'props (ours)':28} {p_cpu:8.2f} {p_wall:8.2f} {n / p_cpu:12,.0f}")
@@ -270,8 +287,9 @@ def main() -> None:
     print(f"verdicts: props failed {ours_failed or 'none'}; reelay failed "
           f"{ {k: v for k, v in found.items() if v} or 'none'}")  # fmt: skip
 
-    v_cpu, v_wall, _ = best(args.repeat, lambda: verify_log(log))
-    b_cpu, b_wall, _ = best(args.repeat, lambda: audit(log, props, log_props=False))
+    (v_cpu, v_wall, _), (b_cpu, b_wall, _) = best_of_pair(
+        args.repeat, lambda: verify_log(log), lambda: audit(log, props, log_props=False)
+    )
     print(f"{'verify (15 invariants)':28} {v_cpu:8.2f} {v_wall:8.2f}")
     print(f"{'verify --props walw.props':28} {b_cpu:8.2f} {b_wall:8.2f}")
     print(f"properties add {100 * (b_cpu / v_cpu - 1):.0f} % cpu, "

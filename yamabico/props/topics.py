@@ -124,9 +124,7 @@ Tables = dict[tuple[str, int], frozenset[tuple[str, int]]]
 #: a free dict for the checker's answers about that head (per topic, the monitors it
 #: concerns), its ``msg_send``, and the process tables of its time (names, children,
 #: servers).
-Sent = tuple[
-    dict[str, Any], dict[str, Any], MsgSend, dict[tuple[str, int], str], Tables, Tables
-]
+Sent = tuple[dict[str, Any], dict[str, Any], MsgSend, dict[tuple[str, int], str], Tables, Tables]
 
 
 def _decode_args(
