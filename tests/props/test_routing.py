@@ -156,10 +156,15 @@ def _states(times_ms: list[float]) -> list[Event]:
     ]
 
 
-def _consumed(records: list[Event], found: list[Witness]) -> Iterator[Event]:
+def _consumed(
+    records: list[Event], found: list[Witness], taken: list[Event] | None = None
+) -> Iterator[Event]:
+    """``records`` until a violation is found (those given so far in ``taken``)."""
     for r in records:
         if found:
             return
+        if taken is not None:
+            taken.append(r)
         yield r
 
 
@@ -172,16 +177,10 @@ def test_a_deadline_missed_at_an_event_no_property_reads_is_reported_there() -> 
         found: list[Witness] = []
         taken: list[Event] = []
         checker = PropsChecker(prop, found.append)
-
-        def source() -> Iterator[Event]:
-            for r in _consumed(records, found):
-                taken.append(r)
-                yield r
-
         if way == "feed":
-            checker.feed(source())
+            checker.feed(_consumed(records, found, taken))
         else:
-            for _ in checker.tee(source()):
+            for _ in checker.tee(_consumed(records, found, taken)):
                 pass
         assert taken[-1].t == 12_000, way
         (w,) = found
