@@ -70,7 +70,7 @@ def message_traces(draw: st.DrawFn) -> list[Event]:
     for msg in range(draw(st.integers(0, 30))):
         t += draw(st.sampled_from([0, 1000, 4000, 5000, 9000, 20000]))
         seq = len(out)
-        if in_flight and draw(st.booleans()):
+        if len(in_flight) > 0 and draw(st.booleans()):
             m = in_flight.pop(draw(st.integers(0, len(in_flight) - 1)))
             out.append(MsgReceive(seq=seq, t=t, pu="brain", msg=m, pid=1 + m % len(NAMES)))
             continue

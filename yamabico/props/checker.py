@@ -222,9 +222,10 @@ class PropsChecker:
                     entries = index.select(_NO_FIELDS)
                 else:
                     answers = sent[1]  # per head (sender, receiver, key, names of now)
-                    entries = answers.get(kind)
-                    if entries is None:
-                        entries = answers[kind] = index.select(sent[0])
+                    known: list[tuple[Monitor, int]] | None = answers.get(kind)
+                    if known is None:
+                        known = answers[kind] = index.select(sent[0])
+                    entries = known
                 for m, roles in entries:
                     if roles & m.live:
                         rec = ctx.message_rec(ev, kind, sent)
