@@ -54,7 +54,6 @@ import atexit
 import contextlib
 import os
 import signal
-import struct
 import warnings
 import weakref
 from collections.abc import Callable, Iterator, Mapping
@@ -63,12 +62,12 @@ from types import FrameType, TracebackType
 from typing import Any, BinaryIO, Final
 
 import msgspec
-from mcap.records import MessageIndex
 from mcap.writer import LIBRARY_IDENTIFIER, CompressionType, Writer
 
 from yamabico import __version__
 from yamabico.outputs import AtomicFile
 from yamabico.trace import events
+from yamabico.trace.chunkwriter import U32, ChunkAppender
 from yamabico.trace.events import Event, RunEnd
 from yamabico.trace.records import events as events_of
 
@@ -82,15 +81,8 @@ SCENARIO_MEDIA_TYPE: Final = "application/toml"
 #: Uncompressed bytes per chunk: small enough that a hard kill loses little,
 #: large enough for zstd to compress well (~1000 events).
 DEFAULT_CHUNK_SIZE: Final = 128 * 1024
-#: Bytes a message record adds to its chunk besides its payload: opcode (1),
-#: length (8), channel id (2), sequence (4), log time (8), publish time (8).
-_MESSAGE_OVERHEAD: Final = 31
 _NS_PER_US: Final = 1000
-_U32: Final = 0xFFFFFFFF
 _U64_MAX: Final = 2**64 - 1
-#: A message record's head: opcode 0x05, length, channel id, sequence, log and publish time.
-_MESSAGE_HEAD: Final = struct.Struct("<BQHIQQ").pack
-_MESSAGE_OPCODE: Final = 0x05
 #: The metadata key of the run's start time (ns since the Unix epoch), when it has one.
 START_TIME_KEY: Final = "start_time_ns"
 _RESERVED_KEYS: Final = (
@@ -133,7 +125,6 @@ class McapWriter:
         # leaves half a log under the user's name (nor replaces their old one).
         self._out = AtomicFile(self.path)
         self._file: BinaryIO = self._out.file
-        self._chunk_size = chunk_size
         # The writer's own chunking is disabled (huge chunk_size): this class cuts
         # chunks itself so that it can flush each one to the OS at once.
         self._writer = Writer(self._file, chunk_size=2**62, compression=CompressionType.ZSTD)
@@ -161,16 +152,13 @@ class McapWriter:
             )
         self._channels: dict[str, int] = {}
         self._channel_seq: dict[int, int] = {}
-        self._pending = 0  # uncompressed bytes in the chunk in progress
+        # Messages go to the Writer's chunk builder directly, a batch at a time, byte
+        # for byte as add_message would put them (pinned by the golden logs).
+        self._chunks = ChunkAppender(self._writer, chunk_size, self.flush)
         self._channel_id = self._register(EVENTS_TOPIC, EVENTS_SCHEMA_NAME, events.json_schema())
         encoder = msgspec.json.Encoder()
         self._encode = encoder.encode
         self._encode_lines = encoder.encode_lines
-        # The mcap Writer's per-message path costs about 2 us a message; messages are
-        # appended to its chunk builder here instead, byte for byte as add_message
-        # would (pinned by the golden logs), and its statistics kept the same way.
-        self._stats = self._writer._Writer__statistics  # type: ignore[attr-defined]
-        self._chunk = self._writer._Writer__chunk_builder  # type: ignore[attr-defined]
         self._emitting = False
         self._closed = False
         self.events_written = 0
@@ -187,7 +175,7 @@ class McapWriter:
         if not 0 <= t_ns <= _U64_MAX:
             # MCAP times are u64; the JSON keeps the true value for the verifier.
             t_ns = 0 if t_ns < 0 else _U64_MAX
-        self._append(self._channel_id, t_ns, self._encode(event), event.seq & _U32)
+        self._append(self._channel_id, t_ns, self._encode(event), event.seq & U32)
         self.last_event = event
         self.events_written += 1
         self._emitting = False
@@ -196,48 +184,26 @@ class McapWriter:
         """Write a batch of the kernel's records (``yamabico.trace.sink.BatchSink``).
 
         The batch's events are encoded in one call, as lines (JSON never holds a raw
-        newline), which costs half as much as one call per event.
+        newline), which costs half as much as one call per event, and appended to the
+        chunk as one run (``yamabico.trace.chunkwriter``).
         """
         self._emitting = True
         batch = events_of(seq, records)
-        lines = self._encode_lines(batch).split(b"\n")
-        append, channel = self._append, self._channel_id
-        origin = self._origin_ns
-        for event, data in zip(batch, lines, strict=False):
-            t_ns = event.t * _NS_PER_US + origin
-            if not 0 <= t_ns <= _U64_MAX:
-                t_ns = 0 if t_ns < 0 else _U64_MAX
-            append(channel, t_ns, data, event.seq & _U32)
         if batch:
+            lines = self._encode_lines(batch).split(b"\n")
+            del lines[-1]  # the empty one after the last newline
+            origin = self._origin_ns
+            times = [event.t * _NS_PER_US + origin for event in batch]
+            if min(times) < 0 or max(times) > _U64_MAX:
+                times = [0 if t < 0 else _U64_MAX if t > _U64_MAX else t for t in times]
+            self._chunks.append_run(self._channel_id, times, lines, seq)
             self.last_event = batch[-1]
             self.events_written += len(batch)
         self._emitting = False
 
     def _append(self, channel_id: int, t_ns: int, data: bytes, sequence: int) -> None:
         """Add one message to the chunk in progress, as ``Writer.add_message`` does."""
-        stats = self._stats
-        if stats.message_count == 0 or t_ns < stats.message_start_time:
-            stats.message_start_time = t_ns
-        if t_ns > stats.message_end_time:
-            stats.message_end_time = t_ns
-        stats.channel_message_counts[channel_id] += 1
-        stats.message_count += 1
-        chunk = self._chunk
-        if chunk.num_messages == 0 or t_ns < chunk.message_start_time:
-            chunk.message_start_time = t_ns
-        if t_ns > chunk.message_end_time:
-            chunk.message_end_time = t_ns
-        out = chunk.record_writer._buffer
-        index = chunk.message_indices.get(channel_id)
-        if index is None:
-            index = chunk.message_indices[channel_id] = MessageIndex(channel_id, [])
-        index.records.append((t_ns, out.tell()))
-        chunk.num_messages += 1
-        out.write(_MESSAGE_HEAD(_MESSAGE_OPCODE, 22 + len(data), channel_id, sequence, t_ns, t_ns))
-        out.write(data)
-        self._pending += len(data) + _MESSAGE_OVERHEAD
-        if self._pending > self._chunk_size:
-            self.flush()
+        self._chunks.append(channel_id, t_ns, data, sequence)
 
     # -- extra channels (the simulator's /sim/* topics) --------------------
 
@@ -259,7 +225,7 @@ class McapWriter:
         t_ns = min(max(t_us * _NS_PER_US + self._origin_ns, 0), _U64_MAX)
         seq = self._channel_seq[channel_id]
         self._channel_seq[channel_id] = seq + 1
-        self._append(channel_id, t_ns, data, seq & _U32)
+        self._append(channel_id, t_ns, data, seq & U32)
 
     def _register(self, topic: str, schema_name: str, schema: dict[str, Any]) -> int:
         data = _canonical_json(schema)
@@ -270,7 +236,7 @@ class McapWriter:
             topic=topic, message_encoding=MESSAGE_ENCODING, schema_id=schema_id
         )
         # Both records go into the chunk in progress: count them towards its size.
-        self._pending += 64 + len(data) + len(schema_name) + len(topic)
+        self._chunks.pending += 64 + len(data) + len(schema_name) + len(topic)
         self._channels[topic] = channel_id
         self._channel_seq[channel_id] = 0
         return channel_id
@@ -280,7 +246,7 @@ class McapWriter:
     def flush(self) -> None:
         """End the chunk in progress and hand it to the OS (it survives a hard kill)."""
         self._writer.flush()  # type: ignore[no-untyped-call]
-        self._pending = 0
+        self._chunks.pending = 0
 
     def close(self, run_end: RunEnd | None = None) -> None:
         """Emit ``run_end`` (if given) and finish the file: summary, footer, magic."""

@@ -1,0 +1,145 @@
+"""Messages appended to the mcap Writer's chunk in progress, a whole batch at a time.
+
+Discussion: ``mcap.writer.Writer.add_message`` costs about 2 us a message in
+Python calls, and its message index is serialized at each chunk's end with two
+calls a message (``write8`` of the time, ``write8`` of the offset). At ~10 events
+a kernel message these were most of the cost of recording. :class:`ChunkAppender`
+writes into the Writer's own chunk builder and statistics exactly what
+``add_message`` would (the same bytes, the same statistics, the same chunk cuts:
+the golden logs pin it), but for a *run* of messages on one channel at once:
+their record heads are packed in one list comprehension, the run goes to the
+chunk's buffer in one write, its index entries are added in one ``extend``, and the
+chunk is cut where the one-message-at-a-time rule would cut it (found by bisection
+on the running sizes). :class:`PackedIndex` writes a chunk's message index in one
+``struct.pack``.
+
+The Writer's internals are reached through its private attributes (its chunk
+builder and statistics); the mcap version is pinned by the golden logs' test,
+which fails on any byte of difference.
+"""
+
+from __future__ import annotations
+
+import struct
+from bisect import bisect_right
+from collections.abc import Callable
+from itertools import accumulate, chain
+from typing import Any, Final
+
+from mcap.data_stream import RecordBuilder
+from mcap.opcode import Opcode
+from mcap.records import MessageIndex
+from mcap.writer import Writer
+
+#: Bytes a message record adds to its chunk besides its payload: opcode (1),
+#: length (8), channel id (2), sequence (4), log time (8), publish time (8).
+MESSAGE_OVERHEAD: Final = 31
+U32: Final = 0xFFFFFFFF
+#: A message record's head: opcode 0x05, length, channel id, sequence, log and publish time.
+_HEAD: Final = struct.Struct("<BQHIQQ").pack
+_OPCODE: Final = 0x05
+
+
+class PackedIndex(MessageIndex):
+    """A chunk's message index for one channel, serialized in one call."""
+
+    def write(self, stream: RecordBuilder) -> None:
+        """The same bytes as ``MessageIndex.write``: u16 channel, u32 length, (u64, u64)*."""
+        records = self.records
+        stream.start_record(Opcode.MESSAGE_INDEX)  # type: ignore[no-untyped-call]
+        stream.write(struct.pack(f"<HI{2 * len(records)}Q", self.channel_id, 16 * len(records),
+                                 *chain.from_iterable(records)))  # fmt: skip
+        stream.finish_record()  # type: ignore[no-untyped-call]
+
+
+class ChunkAppender:
+    """Append message records to ``writer``'s chunk in progress; ``flush`` ends a chunk.
+
+    ``pending`` counts the uncompressed bytes of the chunk in progress (the owner
+    adds what it writes there itself, a schema or a channel record); a message that
+    takes it over ``chunk_size`` is the last of its chunk, as in the Writer.
+    """
+
+    def __init__(self, writer: Writer, chunk_size: int, flush: Callable[[], None]) -> None:
+        self._stats: Any = writer._Writer__statistics  # type: ignore[attr-defined]
+        self._chunk: Any = writer._Writer__chunk_builder  # type: ignore[attr-defined]
+        self._chunk_size = chunk_size
+        self._flush = flush
+        self.pending = 0
+
+    def append(self, channel_id: int, t_ns: int, data: bytes, sequence: int) -> None:
+        """Add one message, as ``Writer.add_message`` does."""
+        self._add(channel_id, [t_ns], [data], [sequence], t_ns, t_ns)
+        self.pending += len(data) + MESSAGE_OVERHEAD
+        if self.pending > self._chunk_size:
+            self._flush()
+            self.pending = 0
+
+    def append_run(self, channel_id: int, times: list[int], datas: list[bytes], seq: int) -> None:
+        """Add ``datas`` at ``times`` (each a valid MCAP time), sequence numbers from ``seq``.
+
+        The same as :meth:`append` for each message in turn, chunk cuts included.
+        """
+        n = len(datas)
+        # sizes[j]: bytes of messages 0..j; message j ends a chunk when it takes
+        # pending over chunk_size.
+        sizes = list(accumulate(len(d) + MESSAGE_OVERHEAD for d in datas))
+        start = 0
+        while start < n:
+            base = sizes[start - 1] if start else 0
+            last = bisect_right(sizes, self._chunk_size - self.pending + base, lo=start)
+            cut = last < n
+            stop = last + 1 if cut else n
+            run_times = times[start:stop]
+            self._add(
+                channel_id,
+                run_times,
+                datas[start:stop],
+                [(seq + k) & U32 for k in range(start, stop)],
+                min(run_times),
+                max(run_times),
+            )
+            self.pending += sizes[stop - 1] - base
+            if cut:
+                self._flush()
+                self.pending = 0
+            start = stop
+
+    def _add(
+        self,
+        channel_id: int,
+        times: list[int],
+        datas: list[bytes],
+        sequences: list[int],
+        first: int,
+        last: int,
+    ) -> None:
+        """Write messages into the chunk; ``first``/``last`` are the least and most times."""
+        n = len(datas)
+        stats = self._stats
+        if stats.message_count == 0 or first < stats.message_start_time:
+            stats.message_start_time = first
+        if last > stats.message_end_time:
+            stats.message_end_time = last
+        stats.channel_message_counts[channel_id] += n
+        stats.message_count += n
+        chunk = self._chunk
+        if chunk.num_messages == 0 or first < chunk.message_start_time:
+            chunk.message_start_time = first
+        if last > chunk.message_end_time:
+            chunk.message_end_time = last
+        chunk.num_messages += n
+        out = chunk.record_writer._buffer
+        index = chunk.message_indices.get(channel_id)
+        if index is None:
+            index = chunk.message_indices[channel_id] = PackedIndex(channel_id, [])
+        at = out.tell()
+        offsets = accumulate((len(d) + MESSAGE_OVERHEAD for d in datas[:-1]), initial=at)
+        index.records.extend(zip(times, offsets, strict=True))
+        parts: list[bytes] = [b""] * (2 * n)
+        parts[::2] = [
+            _HEAD(_OPCODE, 22 + len(d), channel_id, s, t, t)
+            for d, s, t in zip(datas, sequences, times, strict=True)
+        ]
+        parts[1::2] = datas
+        out.write(b"".join(parts))
