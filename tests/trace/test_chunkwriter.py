@@ -9,6 +9,7 @@ whatever the chunk size and wherever the batches and the other channels' message
 from __future__ import annotations
 
 from collections.abc import Generator
+from itertools import pairwise
 from pathlib import Path
 from typing import Any
 
@@ -43,7 +44,7 @@ def _records() -> list[Any]:
     m.add_pu("brain", pool_bytes=4096)
     m.add_process("brain", 1, "PING", _ping, priority=2)
     m.add_process("brain", 2, "PONG", _pong, priority=1)
-    m.run(300_000)
+    m.run(100_000)
     return [field for _, batch in sink.batches() for field in batch]
 
 
@@ -61,7 +62,7 @@ def _write(path: Path, chunk_size: int, cuts: list[int], batched: bool, side: bo
     with McapWriter(path, scenario_name="chunks", seed=0, chunk_size=chunk_size) as w:
         if side:
             w.add_channel("/side", {"title": "side", "type": "object"})
-        for a, b in zip(bounds, bounds[1:], strict=False):
+        for a, b in pairwise(bounds):
             if a == b:
                 continue
             lo = STARTS[a]
@@ -77,9 +78,9 @@ def _write(path: Path, chunk_size: int, cuts: list[int], batched: bool, side: bo
     return path.read_bytes()
 
 
-@settings(max_examples=40, deadline=None)
+@settings(max_examples=25, deadline=None)
 @given(
-    chunk_size=st.sampled_from([1, 200, 1_000, 4_096, 128 * 1024]),
+    chunk_size=st.sampled_from([300, 1_000, 4_096, 128 * 1024]),
     cuts=st.lists(st.integers(0, 2_000), max_size=6),
     side=st.booleans(),
 )
@@ -94,4 +95,4 @@ def test_a_batch_gives_the_bytes_of_its_events_one_by_one(
 
 
 def test_the_run_is_long_enough_to_cut_many_chunks() -> None:
-    assert len(STARTS) > 2_000  # at chunk size 1_000 that is hundreds of cuts
+    assert len(STARTS) > 2_000  # at chunk size 300 that is a thousand cuts

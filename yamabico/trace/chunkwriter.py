@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import struct
 from bisect import bisect_right
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from itertools import accumulate, chain
 from typing import Any, Final
 
@@ -35,8 +35,6 @@ from mcap.writer import Writer
 #: length (8), channel id (2), sequence (4), log time (8), publish time (8).
 MESSAGE_OVERHEAD: Final = 31
 U32: Final = 0xFFFFFFFF
-#: A message record's head: opcode 0x05, length, channel id, sequence, log and publish time.
-_HEAD: Final = struct.Struct("<BQHIQQ").pack
 _OPCODE: Final = 0x05
 
 
@@ -46,7 +44,7 @@ class PackedIndex(MessageIndex):
     def write(self, stream: RecordBuilder) -> None:
         """The same bytes as ``MessageIndex.write``: u16 channel, u32 length, (u64, u64)*."""
         records = self.records
-        stream.start_record(Opcode.MESSAGE_INDEX)  # type: ignore[no-untyped-call]
+        stream.start_record(Opcode.MESSAGE_INDEX)
         stream.write(struct.pack(f"<HI{2 * len(records)}Q", self.channel_id, 16 * len(records),
                                  *chain.from_iterable(records)))  # fmt: skip
         stream.finish_record()  # type: ignore[no-untyped-call]
@@ -69,8 +67,9 @@ class ChunkAppender:
 
     def append(self, channel_id: int, t_ns: int, data: bytes, sequence: int) -> None:
         """Add one message, as ``Writer.add_message`` does."""
-        self._add(channel_id, [t_ns], [data], [sequence], t_ns, t_ns)
-        self.pending += len(data) + MESSAGE_OVERHEAD
+        size = len(data) + MESSAGE_OVERHEAD
+        self._add(channel_id, [t_ns], [data], [size], 0, sequence, t_ns, t_ns)
+        self.pending += size
         if self.pending > self._chunk_size:
             self._flush()
             self.pending = 0
@@ -81,13 +80,13 @@ class ChunkAppender:
         The same as :meth:`append` for each message in turn, chunk cuts included.
         """
         n = len(datas)
-        # sizes[j]: bytes of messages 0..j; message j ends a chunk when it takes
+        # ends[j]: bytes of messages 0..j; message j ends a chunk when it takes
         # pending over chunk_size.
-        sizes = list(accumulate(len(d) + MESSAGE_OVERHEAD for d in datas))
+        ends = list(accumulate(map(_OVERHEAD_PLUS, map(len, datas))))
         start = 0
         while start < n:
-            base = sizes[start - 1] if start else 0
-            last = bisect_right(sizes, self._chunk_size - self.pending + base, lo=start)
+            base = ends[start - 1] if start else 0
+            last = bisect_right(ends, self._chunk_size - self.pending + base, lo=start)
             cut = last < n
             stop = last + 1 if cut else n
             run_times = times[start:stop]
@@ -95,11 +94,13 @@ class ChunkAppender:
                 channel_id,
                 run_times,
                 datas[start:stop],
-                [(seq + k) & U32 for k in range(start, stop)],
+                ends[start:stop],
+                base,
+                seq + start,
                 min(run_times),
                 max(run_times),
             )
-            self.pending += sizes[stop - 1] - base
+            self.pending += ends[stop - 1] - base
             if cut:
                 self._flush()
                 self.pending = 0
@@ -110,11 +111,18 @@ class ChunkAppender:
         channel_id: int,
         times: list[int],
         datas: list[bytes],
-        sequences: list[int],
+        ends: list[int],
+        base: int,
+        sequence: int,
         first: int,
         last: int,
     ) -> None:
-        """Write messages into the chunk; ``first``/``last`` are the least and most times."""
+        """Write messages into the chunk.
+
+        ``ends[k] - base``: the bytes of messages 0..k of the run; ``sequence``: the
+        first one's sequence number (the next ones count up, modulo 2**32);
+        ``first``/``last``: the least and the most time.
+        """
         n = len(datas)
         stats = self._stats
         if stats.message_count == 0 or first < stats.message_start_time:
@@ -133,9 +141,13 @@ class ChunkAppender:
         index = chunk.message_indices.get(channel_id)
         if index is None:
             index = chunk.message_indices[channel_id] = PackedIndex(channel_id, [])
-        at = out.tell()
-        offsets = accumulate((len(d) + MESSAGE_OVERHEAD for d in datas[:-1]), initial=at)
-        index.records.extend(zip(times, offsets, strict=True))
+        at = out.tell() - base  # + ends[k - 1]: where message k starts
+        index.records.append((times[0], at + base))
+        index.records.extend(zip(times[1:], map(at.__add__, ends), strict=False))
+        if sequence + n <= U32:
+            sequences: Iterable[int] = range(sequence, sequence + n)
+        else:
+            sequences = [(sequence + k) & U32 for k in range(n)]
         parts: list[bytes] = [b""] * (2 * n)
         parts[::2] = [
             _HEAD(_OPCODE, 22 + len(d), channel_id, s, t, t)
@@ -143,3 +155,8 @@ class ChunkAppender:
         ]
         parts[1::2] = datas
         out.write(b"".join(parts))
+
+
+#: A message record's head: opcode 0x05, length, channel id, sequence, log and publish time.
+_HEAD: Final = struct.Struct("<BQHIQQ").pack
+_OVERHEAD_PLUS: Final = MESSAGE_OVERHEAD.__add__
