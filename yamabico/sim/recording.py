@@ -16,7 +16,7 @@ from __future__ import annotations
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Protocol
+from typing import Any, Protocol
 
 import msgspec
 
@@ -26,6 +26,7 @@ from yamabico.sim.foxglove import FoxgloveScene
 from yamabico.sim.scenario import Scenario
 from yamabico.trace.events import Event, MsgSend
 from yamabico.trace.foxglove import FoxgloveLog
+from yamabico.trace.records import R_MSG_SEND, count_code
 from yamabico.trace.sink import EventSink
 from yamabico.trace.writer import McapWriter, interrupt_guard
 
@@ -72,18 +73,29 @@ class _Watched:
 
 
 class CountingSink:
-    """A sink in front of the writer that counts the messages sent."""
+    """A sink in front of the writer that counts the messages sent.
 
-    def __init__(self, writer: McapWriter, sink: EventSink | None = None) -> None:
+    The kernel hands it batches of records, which it counts and passes on as
+    batches; ``emit`` serves callers with one event at a time (the fuzzer's budget,
+    a watched recording).
+    """
+
+    def __init__(self, writer: McapWriter, sink: FoxgloveLog | None = None) -> None:
         """``sink``: where the events go on to (default: ``writer`` itself)."""
         self.writer = writer
-        self._emit = (writer if sink is None else sink).emit
+        target = writer if sink is None else sink
+        self._emit = target.emit
+        self._emit_batch = target.emit_batch
         self.messages = 0
 
     def emit(self, event: Event) -> None:
         if type(event) is MsgSend:
             self.messages += 1
         self._emit(event)
+
+    def emit_batch(self, seq: int, records: list[Any]) -> None:
+        self.messages += count_code(records, R_MSG_SEND)
+        self._emit_batch(seq, records)
 
 
 def counting_sink(writer: McapWriter, *, foxglove: bool, start_time_ns: int) -> CountingSink:

@@ -23,6 +23,7 @@ from typing import Any, Final
 import msgspec
 
 from yamabico.trace.events import OK, Event, Fault, MsgReceive, MsgSend, Proc, RunEnd, Svc
+from yamabico.trace.records import events as events_of
 from yamabico.trace.writer import McapWriter
 
 TF_TOPIC: Final = "/foxglove/tf"
@@ -52,6 +53,9 @@ ERROR: Final = 4
 #: Messages remembered between their send and their receive (for the receive line);
 #: beyond it the oldest is forgotten, so a log of lost messages keeps memory bounded.
 MAX_PENDING: Final = 100_000
+
+#: The kinds of event that may have a log line (state changes, buffers and links never do).
+_LOGGED: Final = frozenset({Svc, MsgSend, MsgReceive, Proc, Fault, RunEnd})
 
 _NS_PER_S: Final = 1_000_000_000
 _NS_PER_US: Final = 1000
@@ -124,6 +128,26 @@ class FoxgloveLog:
     def emit(self, event: Event) -> None:
         """Write ``event`` to the trace, then its log line (if it has one)."""
         self._emit(event)
+        if type(event) in _LOGGED:
+            self._log(event)
+
+    def emit_batch(self, seq: int, records: list[Any]) -> None:
+        """Write a batch of the kernel's records and their log lines, in :meth:`emit`'s order.
+
+        The events between two that may have a line go to the trace as one run.
+        """
+        batch = events_of(seq, records)
+        emit_events, log, logged = self._writer.emit_events, self._log, _LOGGED
+        start = 0
+        for k, event in enumerate(batch):
+            if type(event) in logged:
+                emit_events(batch[start : k + 1])
+                log(event)
+                start = k + 1
+        emit_events(batch[start:])
+
+    def _log(self, event: Event) -> None:
+        """Write the log line of ``event``, if it has one."""
         kind = type(event)
         if kind is Svc:
             self._svc(event)  # type: ignore[arg-type]

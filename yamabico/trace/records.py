@@ -275,3 +275,16 @@ def count(records: list[Any]) -> int:
         i += width[records[i]]
         n += 1
     return n
+
+
+def count_code(records: list[Any], code: int) -> int:
+    """How many records of a batch have record code ``code``."""
+    width = WIDTH
+    n = i = 0
+    end = len(records)
+    while i < end:
+        c = records[i]
+        if c == code:
+            n += 1
+        i += width[c]
+    return n

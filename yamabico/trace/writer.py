@@ -181,24 +181,29 @@ class McapWriter:
         self._emitting = False
 
     def emit_batch(self, seq: int, records: list[Any]) -> None:
-        """Write a batch of the kernel's records (``yamabico.trace.sink.BatchSink``).
+        """Write a batch of the kernel's records (``yamabico.trace.sink.BatchSink``)."""
+        self.emit_events(events_of(seq, records))
 
-        The batch's events are encoded in one call, as lines (JSON never holds a raw
-        newline), which costs half as much as one call per event, and appended to the
-        chunk as one run (``yamabico.trace.chunkwriter``).
+    def emit_events(self, batch: list[Event]) -> None:
+        """Write kernel events, in ``seq`` order, as :meth:`emit` of each would.
+
+        They are encoded in one call, as lines (JSON never holds a raw newline), which
+        costs half as much as one call per event, and appended to the chunk as one run
+        (``yamabico.trace.chunkwriter``).
         """
+        if not batch:
+            return
         self._emitting = True
-        batch = events_of(seq, records)
-        if batch:
-            lines = self._encode_lines(batch).split(b"\n")
-            del lines[-1]  # the empty one after the last newline
-            origin = self._origin_ns
-            times = [event.t * _NS_PER_US + origin for event in batch]
-            if min(times) < 0 or max(times) > _U64_MAX:
-                times = [0 if t < 0 else _U64_MAX if t > _U64_MAX else t for t in times]
-            self._chunks.append_run(self._channel_id, times, lines, seq)
-            self.last_event = batch[-1]
-            self.events_written += len(batch)
+        lines = self._encode_lines(batch).split(b"\n")
+        del lines[-1]  # the empty one after the last newline
+        origin = self._origin_ns
+        times = [event.t * _NS_PER_US + origin for event in batch]
+        if min(times) < 0 or max(times) > _U64_MAX:
+            # MCAP times are u64; the JSON keeps the true value for the verifier.
+            times = [0 if t < 0 else _U64_MAX if t > _U64_MAX else t for t in times]
+        self._chunks.append_run(self._channel_id, times, lines, batch[0].seq)
+        self.last_event = batch[-1]
+        self.events_written += len(batch)
         self._emitting = False
 
     def _append(self, channel_id: int, t_ns: int, data: bytes, sequence: int) -> None:
