@@ -36,6 +36,8 @@ from mcap.writer import Writer
 MESSAGE_OVERHEAD: Final = 31
 U32: Final = 0xFFFFFFFF
 _OPCODE: Final = 0x05
+#: A message record's head: opcode 0x05, length, channel id, sequence, log and publish time.
+_HEAD: Final = struct.Struct("<BQHIQQ").pack
 
 
 class PackedIndex(MessageIndex):
@@ -66,10 +68,29 @@ class ChunkAppender:
         self.pending = 0
 
     def append(self, channel_id: int, t_ns: int, data: bytes, sequence: int) -> None:
-        """Add one message, as ``Writer.add_message`` does."""
-        size = len(data) + MESSAGE_OVERHEAD
-        self._add(channel_id, [t_ns], [data], [size], 0, sequence, t_ns, t_ns)
-        self.pending += size
+        """Add one message, as ``Writer.add_message`` does (written out: the common case
+        of the simulator's channels and the Foxglove log, one message at a time)."""
+        stats = self._stats
+        if stats.message_count == 0 or t_ns < stats.message_start_time:
+            stats.message_start_time = t_ns
+        if t_ns > stats.message_end_time:
+            stats.message_end_time = t_ns
+        stats.channel_message_counts[channel_id] += 1
+        stats.message_count += 1
+        chunk = self._chunk
+        if chunk.num_messages == 0 or t_ns < chunk.message_start_time:
+            chunk.message_start_time = t_ns
+        if t_ns > chunk.message_end_time:
+            chunk.message_end_time = t_ns
+        out = chunk.record_writer._buffer
+        index = chunk.message_indices.get(channel_id)
+        if index is None:
+            index = chunk.message_indices[channel_id] = PackedIndex(channel_id, [])
+        index.records.append((t_ns, out.tell()))
+        chunk.num_messages += 1
+        out.write(_HEAD(_OPCODE, 22 + len(data), channel_id, sequence, t_ns, t_ns))
+        out.write(data)
+        self.pending += len(data) + MESSAGE_OVERHEAD
         if self.pending > self._chunk_size:
             self._flush()
             self.pending = 0
@@ -157,6 +178,4 @@ class ChunkAppender:
         out.write(b"".join(parts))
 
 
-#: A message record's head: opcode 0x05, length, channel id, sequence, log and publish time.
-_HEAD: Final = struct.Struct("<BQHIQQ").pack
 _OVERHEAD_PLUS: Final = MESSAGE_OVERHEAD.__add__

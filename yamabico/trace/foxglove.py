@@ -132,19 +132,16 @@ class FoxgloveLog:
             self._log(event)
 
     def emit_batch(self, seq: int, records: list[Any]) -> None:
-        """Write a batch of the kernel's records and their log lines, in :meth:`emit`'s order.
+        """Write a batch of the kernel's records and their log lines, as :meth:`emit` would.
 
-        The events between two that may have a line go to the trace as one run.
+        One event at a time: a line follows nearly every other event, and between
+        two lines a run of one to three events costs more to set up than to write.
         """
-        batch = events_of(seq, records)
-        emit_events, log, logged = self._writer.emit_events, self._log, _LOGGED
-        start = 0
-        for k, event in enumerate(batch):
+        emit, log, logged = self._emit, self._log, _LOGGED
+        for event in events_of(seq, records):
+            emit(event)
             if type(event) in logged:
-                emit_events(batch[start : k + 1])
                 log(event)
-                start = k + 1
-        emit_events(batch[start:])
 
     def _log(self, event: Event) -> None:
         """Write the log line of ``event``, if it has one."""
