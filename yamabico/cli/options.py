@@ -33,10 +33,21 @@ def force_option(f: F) -> F:
 
 
 def workers_option(f: F) -> F:
-    """``--workers N``: worker processes (default: the machine's cores); same output for any N."""
+    """``--workers N``: local worker processes (default: the machine's cores)."""
     return click.option(
         "--workers",
         type=click.IntRange(min=1),
         default=None,
-        help="Worker processes (default: the machine's cores); the result is the same for any N.",
+        metavar="N",
+        help="Worker processes on this machine (default: its cores; 1: in this process).",
+    )(f)
+
+
+def cluster_option(f: F) -> F:
+    """``--cluster ADDRESS``: run the units on a Dask cluster (docs/fleet.md)."""
+    return click.option(
+        "--cluster",
+        metavar="ADDRESS",
+        default=None,
+        help="Run on a Dask cluster: a scheduler's tcp://HOST:PORT, or local[:N] (docs/fleet.md).",
     )(f)
