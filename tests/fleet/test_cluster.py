@@ -71,3 +71,14 @@ def test_a_fleet_audit_on_the_cluster_is_the_serial_one(
 def test_a_bad_local_size_is_a_usage_error(address: str) -> None:
     with pytest.raises(YamabicoError, match="local:N"):
         local_size(address, 2)
+
+
+def test_an_exploration_on_the_cluster_finds_what_one_process_finds(cluster: DaskEngine) -> None:
+    from tests.explore.races import two_senders
+    from yamabico.explore import Limits, dfs
+
+    limits = Limits(max_deviations=2, keep_going=True)
+    one = dfs(two_senders(700), limits)
+    on_cluster = dfs(two_senders(700), limits, engine=cluster)
+    assert on_cluster.units > 1  # it was cut
+    assert on_cluster.found() == one.found()

@@ -17,7 +17,7 @@ from typing import Any
 
 import click
 
-from yamabico.cli.options import quiet_option, workers_option
+from yamabico.cli.options import cluster_option, quiet_option, workers_option
 from yamabico.cli.record import _fuzz_scenario_text
 from yamabico.errors import YamabicoError
 
@@ -124,6 +124,7 @@ def _summary(stats: Any, strategy: str, limits: Any) -> dict[str, Any]:
 @click.option("--force", is_flag=True, help="Replace an existing counterexample file.")
 @click.option("--json", "as_json", is_flag=True, help="Print the summary as JSON.")
 @workers_option
+@cluster_option
 @quiet_option
 def explore_cmd(
     scenario: str,
@@ -139,6 +140,7 @@ def explore_cmd(
     force: bool,
     as_json: bool,
     workers: int | None,
+    cluster: str | None,
     quiet: bool,
 ) -> None:
     """Explore the schedules and declared faults of SCENARIO (a built-in name or a .toml).
@@ -152,6 +154,7 @@ def explore_cmd(
       yamabico explore my.toml --max-deviations 1 --keep-going --json
       yamabico explore maze --props walw.props --strategy pct --max-runs 20
       yamabico explore relay --max-deviations 3 --workers 2
+      yamabico explore relay --max-deviations 3 --cluster tcp://10.0.0.5:8786
     """
     from yamabico.explore import Limits, dfs, sample, shrink
     from yamabico.explore.scenario import scenario_target, write_counterexample
@@ -177,7 +180,7 @@ def explore_cmd(
             raise YamabicoError(_REPLAYS.format(scenario))
         target = scenario_target(loaded, seed, duration_us, props)
     limits = Limits(max_deviations, max_runs, time_limit, keep_going)
-    with open_engine(workers) as engine:
+    with open_engine(workers, cluster=cluster) as engine:
         if strategy == "dfs":
             stats = dfs(target, limits, engine=engine)
         else:
