@@ -18,47 +18,26 @@ cluster >= 0.8x the local processes.
 from __future__ import annotations
 
 import argparse
-import functools
 import os
 import shutil
 import tempfile
 import time
 from collections.abc import Callable, Iterable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from fleet_units import Timed, timed_audit, timed_slice
+
 from yamabico.cli import main as cli_main
-from yamabico.cli.audits import audit_entry, audit_path
 from yamabico.fleet import Engine, ProcessEngine, SerialEngine
 from yamabico.fleet.cluster import DaskEngine
 from yamabico.fuzz.campaign import CampaignConfig
-from yamabico.fuzz.slices import Slice, SliceResult, cut, merge, run_slice
+from yamabico.fuzz.slices import SliceResult, cut, merge
 
 GOAL_SPEEDUP = 1.7
 GOAL_CLUSTER = 0.8
 SERIAL, PROCESSES, CLUSTER = "1 worker (serial)", "2 local processes", "Dask cluster, 2"
-
-
-@dataclass
-class Timed:
-    """A unit's result, the CPU time its worker spent on it, and which worker."""
-
-    value: Any
-    cpu_s: float
-    worker: int = field(default_factory=os.getpid)
-
-
-def timed_slice(piece: Slice) -> Timed:
-    c0 = time.process_time()
-    r = run_slice(piece)
-    return Timed(r, time.process_time() - c0)
-
-
-def timed_audit(path: Path) -> Timed:
-    c0 = time.process_time()
-    entry = audit_entry(functools.partial(audit_path, window_ms=1000, only=None), path)
-    return Timed(entry.ok, time.process_time() - c0)
 
 
 @dataclass

@@ -82,3 +82,19 @@ def test_an_exploration_on_the_cluster_finds_what_one_process_finds(cluster: Das
     on_cluster = dfs(two_senders(700), limits, engine=cluster)
     assert on_cluster.units > 1  # it was cut
     assert on_cluster.found() == one.found()
+
+
+def test_many_short_units_in_runs_keep_their_order_and_their_errors_place(
+    cluster: DaskEngine,
+) -> None:
+    assert list(cluster.map(abs, range(-300, 0))) == list(range(300, 0, -1))
+    results = cluster.map(_fail_late, range(300))
+    assert [next(results) for _ in range(250)] == list(range(250))
+    with pytest.raises(ValueError, match="unit 250 failed"):
+        next(results)
+
+
+def _fail_late(n: int) -> int:
+    if n == 250:
+        raise ValueError("unit 250 failed")
+    return n

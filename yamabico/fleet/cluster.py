@@ -16,7 +16,9 @@ flight, so a stream of thousands of logs is never all submitted at once.
 
 from __future__ import annotations
 
+import itertools
 import logging
+import time
 from collections import deque
 from collections.abc import Callable, Iterable, Iterator
 from types import TracebackType
@@ -27,8 +29,14 @@ from yamabico.errors import YamabicoError
 T = TypeVar("T")
 R = TypeVar("R")
 
-#: Units in flight per worker thread (as for local processes).
+#: Tasks in flight per worker thread (as for local processes).
 AHEAD_PER_WORKER = 4
+#: How long a Dask task should take [s]. A task costs the scheduler and the worker
+#: a few milliseconds of their own, as much as auditing a short log, so short
+#: units travel in runs of consecutive units, sized from the units done so far;
+#: long units (a fuzz slice) go one a task (bench/bench_fleet.py measures both).
+TASK_S = 0.25
+MAX_UNITS_PER_TASK = 64
 #: Seconds to wait for a scheduler before saying it cannot be reached.
 CONNECT_TIMEOUT_S = 20
 LOCAL = "local"
@@ -47,6 +55,33 @@ def local_size(address: str, default: int) -> int:
     if not tail.isdigit() or int(tail) < 1:
         raise YamabicoError(f"--cluster {address}: say local:N with N at least 1")
     return int(tail)
+
+
+def _run_size(done: int, busy_s: float) -> int:
+    """Units for the next task: one until some are done, then about ``TASK_S`` of them."""
+    if done == 0 or busy_s <= 0:
+        return 1
+    return max(1, min(MAX_UNITS_PER_TASK, int(TASK_S * done / busy_s)))
+
+
+def _apply(fn: Callable[[T], R], run: list[T]) -> tuple[list[tuple[bool, Any]], float]:
+    """``fn`` on each unit of a run, on a worker, up to the first that raises; the time."""
+    start = time.perf_counter()
+    out: list[tuple[bool, Any]] = []
+    for unit in run:
+        try:
+            out.append((True, fn(unit)))
+        except Exception as exc:
+            out.append((False, exc))
+            break
+    return out, time.perf_counter() - start
+
+
+def _unpack(results: list[tuple[bool, Any]]) -> Iterator[Any]:
+    for ok, value in results:
+        if not ok:
+            raise value
+        yield value
 
 
 class DaskEngine:
@@ -99,17 +134,34 @@ class DaskEngine:
         return str(self._client.scheduler.address)
 
     def map(self, fn: Callable[[T], R], units: Iterable[T]) -> Iterator[R]:
-        """Run ``fn`` on the cluster; yield results in the units' order."""
+        """Run ``fn`` on the cluster; yield results in the units' order.
+
+        Consecutive short units go to a worker together (:data:`TASK_S`); a
+        unit's exception is still raised at its own place in the order.
+        """
         ahead = self._workers * AHEAD_PER_WORKER
         pending: deque[Any] = deque()
+        done, busy_s = 0, 0.0  # units finished, and the worker time they took
+        source = iter(units)
+
+        def collect() -> list[tuple[bool, Any]]:
+            nonlocal done, busy_s
+            results, elapsed_s = pending.popleft().result()
+            done, busy_s = done + len(results), busy_s + elapsed_s
+            return results  # type: ignore[no-any-return]
+
         try:
-            for unit in units:
+            while True:
+                size = _run_size(done, busy_s)
+                run = list(itertools.islice(source, size))
+                if not run:
+                    break
                 # pure=False: two equal units are two runs, not one cached result.
-                pending.append(self._client.submit(fn, unit, pure=False))
+                pending.append(self._client.submit(_apply, fn, run, pure=False))
                 if len(pending) >= ahead:
-                    yield pending.popleft().result()
+                    yield from _unpack(collect())
             while pending:
-                yield pending.popleft().result()
+                yield from _unpack(collect())
         finally:
             for future in pending:
                 future.cancel()
