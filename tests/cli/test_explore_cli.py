@@ -52,8 +52,8 @@ def planted(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> Path:
     return path
 
 
-def test_explore_relay_reports_its_runs(capsys: pytest.CaptureFixture[str]) -> None:
-    code, out, _ = run_main(["explore", "relay", "--json"], capsys)
+def test_explore_relay_reports_its_runs(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    code, out, _ = run_main(["explore", "relay", "--json", "--out", str(tmp_path)], capsys)
     assert code == 0
     s = json.loads(out)
     assert s["runs"] >= 1 and s["complete"] and s["failures"] == 0
@@ -62,9 +62,10 @@ def test_explore_relay_reports_its_runs(capsys: pytest.CaptureFixture[str]) -> N
 
 
 def test_the_default_schedule_passes_the_planted_race(
-    planted: Path, capsys: pytest.CaptureFixture[str]
+    planted: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    code, out, _ = run_main(["explore", str(planted), "--max-deviations", "1"], capsys)
+    args = ["explore", str(planted), "--max-deviations", "1", "--out", str(tmp_path)]
+    code, out, _ = run_main(args, capsys)
     assert code == 0, out
     assert "no run failed" in out
 
@@ -121,12 +122,37 @@ def test_a_property_is_checked_on_every_run(
 
 
 def test_max_deviations_none_is_no_bound_and_a_bad_bound_is_refused(
-    capsys: pytest.CaptureFixture[str],
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     args = ["explore", "relay", "--max-deviations", "none", "--max-runs", "4", "--json"]
+    args += ["--out", str(tmp_path)]
     code, out, _ = run_main(args, capsys)
     assert code == 0, out
     s = json.loads(out)
     assert s["max_deviations"] is None and 1 <= s["runs"] <= 4
     code, _, err = run_main(["explore", "relay", "--max-deviations", "two"], capsys)
     assert code == 2 and "--max-deviations" in err
+
+
+def test_each_exploration_has_its_row_in_the_seed_ledger(
+    planted: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from yamabico.fleet.ledger import Ledger
+
+    out_dir = tmp_path / "ce"
+    passing = ["explore", str(planted), "--max-deviations", "1", "--out", str(out_dir)]
+    for _ in range(2):  # the same exploration twice: the same row, not two
+        assert run_main([*passing, "-q"], capsys)[0] == 0
+    code, out, _ = run_main(["explore", str(planted), "--max-deviations", "2",
+                             "--out", str(out_dir), "--json"], capsys)  # fmt: skip
+    assert code == 1
+    summary = json.loads(out)
+    with Ledger(summary["ledger"], create=False) as ledger:
+        rows = list(ledger.rows())
+        failed = list(ledger.rows(failures=True))
+    assert len(rows) == 2 and {r.command for r in rows} == {"explore"}
+    assert len({r.config_hash for r in rows}) == 2  # another bound, another configuration
+    assert [(r.verdict, r.failed, r.counterexample) for r in failed] == [
+        ("fail", "fault", summary["counterexample"]["log"])
+    ]
+    assert all(r.unit == "dfs" for r in rows)

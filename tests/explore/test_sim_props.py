@@ -53,6 +53,8 @@ def test_explore_fails_on_a_planted_clearance_violation(
     assert code == 1, out
     ce = json.loads(out)["counterexample"]
     assert ce["failed"] == ["property:near-wall"]
-    code, out, _ = run_main([*base, "--props", str(repaired), "--json"], capsys)
+    code, out, _ = run_main(
+        [*base, "--props", str(repaired), "--out", str(tmp_path), "--json"], capsys
+    )
     assert code == 0, out
     assert json.loads(out)["runs"] == 3  # every run checked, none failed

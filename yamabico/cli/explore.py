@@ -10,6 +10,7 @@ failed, 1 on a failure, 2 on bad input.
 
 from __future__ import annotations
 
+import hashlib
 import json
 import sys
 from pathlib import Path
@@ -120,6 +121,13 @@ def _summary(stats: Any, strategy: str, limits: Any) -> dict[str, Any]:
     type=click.Path(exists=True, dir_okay=False, path_type=Path),
     help="A property file (docs/properties.md) checked on every run; may repeat.",
 )
+@click.option(
+    "--ledger",
+    "ledger_path",
+    type=click.Path(dir_okay=False, path_type=Path),
+    default=None,
+    help="The seed ledger this exploration appends to (default: OUT/ledger.sqlite).",
+)
 @click.option("--keep-going", is_flag=True, help="Do not stop at the first failure.")
 @click.option("--force", is_flag=True, help="Replace an existing counterexample file.")
 @click.option("--json", "as_json", is_flag=True, help="Print the summary as JSON.")
@@ -136,6 +144,7 @@ def explore_cmd(
     duration: float | None,
     out_dir: str,
     props_files: tuple[Path, ...],
+    ledger_path: Path | None,
     keep_going: bool,
     force: bool,
     as_json: bool,
@@ -159,6 +168,7 @@ def explore_cmd(
     from yamabico.explore import Limits, dfs, sample, shrink
     from yamabico.explore.scenario import scenario_target, write_counterexample
     from yamabico.fleet import open_engine
+    from yamabico.fleet.ledger import LEDGER_NAME
     from yamabico.sim.builtins import resolve
 
     fuzz_text = _fuzz_scenario_text(scenario)
@@ -210,6 +220,16 @@ def explore_cmd(
             "shrink_runs": tries,
             "points": [best.labels[i] for i, _ in best.deviations],
         }
+    ledger_file = ledger_path if ledger_path is not None else Path(out_dir) / LEDGER_NAME
+    _record(
+        ledger_file,
+        summary,
+        strategy=strategy,
+        seed=seed,
+        config=(fuzz_text if fuzz_text is not None else loaded.text, props_files, limits,
+                duration_us),
+    )  # fmt: skip
+    summary["ledger"] = str(ledger_file)
     if as_json:
         json.dump(summary, sys.stdout, indent=2)
         sys.stdout.write("\n")
@@ -231,6 +251,42 @@ def explore_cmd(
                 click.echo(f"{what + ':':15} {command}")
         raise click.exceptions.Exit(EXIT_FAILED)
     raise click.exceptions.Exit(EXIT_OK)
+
+
+def _record(
+    ledger_file: Path, summary: dict[str, Any], *, strategy: str, seed: int, config: tuple[Any, ...]
+) -> None:
+    """The exploration's row in the seed ledger (docs/fleet.md): one row a run of explore.
+
+    The configuration hash covers what shapes the runs but the seed: the scenario's
+    text, the properties' texts, the limits and the duration; the unit is what
+    ``--strategy`` and ``--seed`` choose, so the same exploration gives the same row.
+    """
+    from yamabico.fleet.ledger import FAIL, PASS, Ledger, Row, source_commit
+
+    text, props_files, limits, duration_us = config
+    h = hashlib.sha256()
+    for part in (text, *(f.read_text(encoding="utf-8") for f in props_files)):
+        h.update(part.encode())
+        h.update(b"\0")
+    h.update(repr((limits, duration_us)).encode())
+    ce = summary.get("counterexample")
+    ledger_file.parent.mkdir(parents=True, exist_ok=True)
+    with Ledger(ledger_file) as ledger:
+        ledger.record(
+            Row(
+                command="explore",
+                config_hash=h.hexdigest()[:16],
+                commit_id=source_commit(),
+                position=0,
+                unit=strategy if strategy == "dfs" else f"{strategy} seed {seed}",
+                runs=summary["runs"],
+                verdict=PASS if ce is None else FAIL,
+                failed="" if ce is None else ",".join(ce["failed"]),
+                duration_s=summary["elapsed_s"],
+                counterexample=None if ce is None else ce["log"],
+            )
+        )
 
 
 def _print(s: dict[str, Any]) -> None:
