@@ -13,18 +13,20 @@ that schedule, which ``yamabico replay`` and ``verify`` open like any other.
 
 from __future__ import annotations
 
-import hashlib
 import json
 import os
 import tomllib
 from collections.abc import Sequence
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
-from yamabico.errors import YamabicoError
 from yamabico.explore.run import Target
-from yamabico.explore.scenario import SOURCE, CounterexampleFiles, with_schedule
+from yamabico.explore.scenario import (
+    SOURCE,
+    CounterexampleFiles,
+    with_schedule,
+    write_schedule_text,
+)
 from yamabico.fuzz.scenario import FuzzScenario, build_machine, parse_scenario
 from yamabico.kernel import Chooser, Machine
 from yamabico.kernel.choice import ScheduleChooser
@@ -78,17 +80,7 @@ def write_fuzz_counterexample(
 ) -> CounterexampleFiles:
     """Write ``DIR/<name>.toml`` and record ``DIR/<name>.mcap`` under ``deviations``."""
     ce_text = with_schedule(text, deviations)
-    name = "counterexample-" + hashlib.sha256(ce_text.encode("utf-8")).hexdigest()[:12]
-    out = Path(out_dir)
-    toml_path, log_path = out / f"{name}.toml", out / f"{name}.mcap"
-    for path in (toml_path, log_path):
-        if path.exists() and not force:
-            raise YamabicoError(f"{path} exists; pass --force to replace it")
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-        toml_path.write_text(ce_text, encoding="utf-8")
-    except OSError as exc:
-        raise YamabicoError(f"cannot write {toml_path}: {exc.strerror}; pass --out DIR") from None
+    name, toml_path, log_path = write_schedule_text(ce_text, out_dir, force=force)
     scenario = parse_scenario(ce_text)
     until = scenario.until_us if duration_us is None else duration_us
     extra = {

@@ -93,6 +93,28 @@ class CounterexampleFiles:
         return [*out, ("re-run", f"yamabico reproduce {self.log}")] if self.rerun else out
 
 
+def write_schedule_text(
+    text: str, out_dir: str | os.PathLike[str], *, force: bool
+) -> tuple[str, Path, Path]:
+    """Write a counterexample's scenario ``text`` as ``DIR/<name>.toml``, named by its hash.
+
+    Returns the name, the ``.toml`` written and the ``.mcap`` to record beside it; an
+    existing file of either name is refused unless ``force``.
+    """
+    name = "counterexample-" + hashlib.sha256(text.encode("utf-8")).hexdigest()[:12]
+    out = Path(out_dir)
+    toml_path, log_path = out / f"{name}.toml", out / f"{name}.mcap"
+    for path in (toml_path, log_path):
+        if path.exists() and not force:
+            raise YamabicoError(f"{path} exists; pass --force to replace it")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        toml_path.write_text(text, encoding="utf-8")
+    except OSError as exc:
+        raise YamabicoError(f"cannot write {toml_path}: {exc.strerror}; pass --out DIR") from None
+    return name, toml_path, log_path
+
+
 def write_counterexample(
     scenario: Scenario,
     seed: int,
@@ -105,17 +127,7 @@ def write_counterexample(
 ) -> CounterexampleFiles:
     """Write ``DIR/<name>.toml`` and record ``DIR/<name>.mcap`` replaying ``deviations``."""
     text = with_schedule(scenario.text, deviations)
-    name = "counterexample-" + hashlib.sha256(text.encode("utf-8")).hexdigest()[:12]
-    out = Path(out_dir)
-    toml_path, log_path = out / f"{name}.toml", out / f"{name}.mcap"
-    for path in (toml_path, log_path):
-        if path.exists() and not force:
-            raise YamabicoError(f"{path} exists; pass --force to replace it")
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-        toml_path.write_text(text, encoding="utf-8")
-    except OSError as exc:
-        raise YamabicoError(f"cannot write {toml_path}: {exc.strerror}; pass --out DIR") from None
+    name, toml_path, log_path = write_schedule_text(text, out_dir, force=force)
     replayed = load_text(text, source=str(toml_path))
     extra = {
         "source": SOURCE,
