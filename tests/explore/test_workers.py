@@ -104,7 +104,7 @@ def test_the_command_prints_the_same_with_one_and_two_workers(
         assert isinstance(ce, dict)
         ce["log"] = Path(ce["log"]).name  # the same file, in each run's own --out
         ce["scenario"] = Path(ce["scenario"]).name
-        summary["ledger"] = Path(summary["ledger"]).name  # each run's own --out, too
+        summary["ledger"] = Path(str(summary["ledger"])).name  # each run's own --out, too
         got.append((summary, ce))
     assert got[0] == got[1]
 
