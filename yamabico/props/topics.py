@@ -345,15 +345,7 @@ class Context:
         if self.fields is None:
             return self.kernel(ev)
         plan = self._plan(kind)
-        rec: dict[str, Any]
-        if plan.getter is None:
-            rec = {}
-        elif len(plan.names) == 1:
-            rec = {plan.names[0]: plan.getter(ev)}
-        else:
-            rec = dict(zip(plan.names, plan.getter(ev), strict=True))
-        if plan.kind_field:
-            rec["kind"] = kind
+        rec = _trace_fields(plan, ev, kind)
         if plan.named:
             pid = getattr(ev, "pid", None)
             if pid is not None:
@@ -392,15 +384,7 @@ class Context:
     def message_rec(self, ev: Event, kind: str, sent: Sent | None) -> dict[str, Any]:
         """:meth:`lean` of a message event whose :meth:`message_head` was ``sent``."""
         plan = self._plan(kind)
-        rec: dict[str, Any]
-        if plan.getter is None:
-            rec = {}
-        elif len(plan.names) == 1:
-            rec = {plan.names[0]: plan.getter(ev)}
-        else:
-            rec = dict(zip(plan.names, plan.getter(ev), strict=True))
-        if plan.kind_field:
-            rec["kind"] = kind
+        rec = _trace_fields(plan, ev, kind)
         if plan.named:
             pid: int = ev.pid  # type: ignore[union-attr]
             name = self.name(ev.pu, pid)
@@ -465,3 +449,17 @@ class Context:
             else:
                 rec["in_exit"] = False
         return rec
+
+
+def _trace_fields(plan: _Plan, ev: Event, kind: str) -> dict[str, Any]:
+    """The trace fields of ``ev`` that ``plan`` names, and its kind if asked for."""
+    rec: dict[str, Any]
+    if plan.getter is None:
+        rec = {}
+    elif len(plan.names) == 1:
+        rec = {plan.names[0]: plan.getter(ev)}
+    else:
+        rec = dict(zip(plan.names, plan.getter(ev), strict=True))
+    if plan.kind_field:
+        rec["kind"] = kind
+    return rec
