@@ -30,9 +30,10 @@ from yamabico.kernel.costs import CostModel
 from yamabico.kernel.device import DeviceHandler
 from yamabico.kernel.fast import HANDLERS as FAST_HANDLERS
 from yamabico.kernel.link import Direction, link_name
-from yamabico.kernel.loop import FLUSH_FIELDS, fast_loop, settle_fast
+from yamabico.kernel.loop import FLUSH_FIELDS, fast_loop
 from yamabico.kernel.process import Context, Process, Program
 from yamabico.kernel.pu import ProcessingUnit
+from yamabico.kernel.settle import settle_fast
 from yamabico.kernel.svc import Compute, Send, Wait
 from yamabico.trace.events import ACTIVE, RUNNING, Address
 from yamabico.trace.records import R_FAULT, R_PROC, R_RUN_END, R_STATE
