@@ -35,7 +35,9 @@ import heapq
 from typing import TYPE_CHECKING, Any, Final
 
 from yamabico.kernel import calls, transport
+from yamabico.kernel.link import InFlight
 from yamabico.kernel.pool import BUF_HEADER_BYTES
+from yamabico.kernel.pu import ProcessingUnit
 from yamabico.kernel.settle import settle_fast
 from yamabico.kernel.svc import Alarm, Compute, Message, Send, Wait
 from yamabico.trace.events import ACTIVE, OK, RUNNING, WAIT
@@ -44,6 +46,7 @@ from yamabico.trace.records import (
     R_BUF_ALLOC,
     R_BUF_FREE,
     R_COMPUTE,
+    R_LINK_TX,
     R_MSG_DELIVER,
     R_MSG_RECEIVE,
     R_MSG_SEND,
@@ -74,17 +77,20 @@ _BLOCKED: Final = calls.BLOCKED
 _RESUME: Final = _Marker("RESUME")
 #: Not a common case: carried out through the machine's handler table.
 _OTHER: Final = _Marker("OTHER")
+#: A ``Send`` to another PU (carried out here when a link joins them and it fits).
+_REMOTE: Final = _Marker("REMOTE")
 _MAX_LEN: Final = calls.MAX_LEN
 _HEAD: Final = BUF_HEADER_BYTES
 
 
-def classify(svc: Any, pu_name: str, pid: int) -> tuple[Any, int]:
+def classify(svc: Any, pu_name: str, pid: int) -> tuple[Any, Any]:
     """What the burst does with the pending ``svc`` of process ``pid`` of ``pu_name``.
 
     Its kind: ``Compute``, ``Wait``, ``Send``, ``Alarm`` when it is a common case
     as far as the SVC itself tells (the arguments' types and ranges: what the
     machine's state decides is checked when it takes effect), ``_RESUME`` for no
-    SVC, else ``_OTHER``; and for a ``Send``, the local pid it goes to. The burst's
+    SVC, ``_REMOTE`` for a ``Send`` to ``(pu, pid)`` of another PU, else ``_OTHER``;
+    and for a ``Send``, the local pid it goes to (or that address). The burst's
     cost step decides the same, written out.
     """
     kind = type(svc)
@@ -98,10 +104,15 @@ def classify(svc: Any, pu_name: str, pid: int) -> tuple[Any, int]:
     if kind is Send:
         dst = svc.dst
         data = svc.data
-        if type(dst) is tuple and len(dst) == 2 and type(dst[0]) is str and dst[0] == pu_name:
-            dst = dst[1]
-        if type(data) is bytes and len(data) <= _MAX_LEN and type(dst) is int and dst != pid:
-            return Send, dst
+        if type(data) is not bytes or len(data) > _MAX_LEN:
+            return _OTHER, 0
+        if type(dst) is int:
+            return (Send, dst) if dst != pid else (_OTHER, 0)
+        if type(dst) is tuple and len(dst) == 2 and type(dst[0]) is str and type(dst[1]) is int:
+            if dst[0] != pu_name:
+                return _REMOTE, dst
+            if dst[1] != pid:
+                return Send, dst[1]
         return _OTHER, 0
     if kind is Alarm:
         us = svc.us
@@ -111,41 +122,70 @@ def classify(svc: Any, pu_name: str, pid: int) -> tuple[Any, int]:
     return _OTHER, 0
 
 
-def run_burst(m: Machine, proc: Process, now: int, until_us: int, limit: int) -> None:
+def pu_constants(pu: ProcessingUnit) -> tuple[Any, ...]:
+    """What a burst on ``pu`` reads of it and never changes, in one tuple (cached).
+
+    A burst starts at nearly every busy end of a multi-PU run: unpacking one tuple
+    is cheaper than a dozen attribute loads.
+    """
+    consts = pu.burst
+    if consts is None:
+        costs = pu.costs
+        pool = pu.pool
+        consts = pu.burst = (
+            pu.name,
+            costs.wait_us,
+            costs.send_us,
+            costs.send_per_byte_us,
+            costs.compute_us,
+            costs.alarm_us,
+            costs.switch_us,
+            pool,
+            pool.held,
+            pool.capacity,
+            pu.procs,
+            pu.ready,
+        )
+    return consts
+
+
+def run_burst(
+    m: Machine, shared: tuple[Any, ...], proc: Process, now: int, until_us: int, limit: int
+) -> None:
     """Carry out the end of ``proc``'s busy period at ``now``, then run ahead.
 
-    Returns when the next busy end of its PU has been pushed on the heap, when the
-    PU has nothing to run, or when a general handler left the dispatcher to the
-    caller's settle (``m._dirty`` not empty). The clock, the event count and the
-    insertion counter live in locals and are written back to ``m`` before any code
-    outside this function runs (a handler, the sink, the settle, a fault); so does
-    the running process's pending SVC.
+    ``shared`` is the fast loop's ``(heap, dirty, handlers, busy_done, trace,
+    flush_at)``. Returns when the next busy end of its PU has been pushed on the
+    heap, when the PU has nothing to run, or when a general handler left the
+    dispatcher to the caller's settle (``m._dirty`` not empty). The clock, the event
+    count and the insertion counter live in locals and are written back to ``m``
+    before any code outside this function runs (a handler, the sink, the settle, a
+    fault); so does the running process's pending SVC.
     """
     pu = proc.unit
-    name = pu.name
-    costs = pu.costs
-    wait_us = costs.wait_us
-    send_us = costs.send_us
-    per_byte_us = costs.send_per_byte_us
-    compute_us = costs.compute_us
-    alarm_us = costs.alarm_us
-    switch_us = costs.switch_us
-    pool = pu.pool
-    held = pool.held
-    capacity = pool.capacity
-    procs = pu.procs
-    ready = pu.ready
-    heap = m._heap
+    (
+        name,
+        wait_us,
+        send_us,
+        per_byte_us,
+        compute_us,
+        alarm_us,
+        switch_us,
+        pool,
+        held,
+        capacity,
+        procs,
+        ready,
+    ) = pu.burst or pu_constants(pu)
+    heap, dirty, handlers, busy_done, trace, flush_at = shared
+    links = pu.links
+    pus = m.pus
     push = heapq.heappush
     pop = heapq.heappop
-    dirty = m._dirty
-    handlers = m._handlers
-    busy_done = m._busy_action
     rcs_send = transport.rcs_send
     resume_kind = _RESUME
-    trace = m._trace
+    remote_kind = _REMOTE
     ext = m._ext
-    flush_at = m._flush_at
     count = m._count
     n = m._n
     # Before `horizon` (the head of the heap, or just after the duration) a busy end
@@ -267,6 +307,41 @@ def run_burst(m: Machine, proc: Process, now: int, until_us: int, limit: int) ->
             elif kind is resume_kind:
                 value = proc.resume
                 proc.resume = None
+            elif (
+                kind is remote_kind
+                and (direction := links.get(sdst[0])) is not None
+                and sdst[1] in pus[sdst[0]].procs
+                and pool.used + (size := len(data := svc.data)) + _HEAD <= capacity
+            ):  # calls._send, transport.send_remote and start_tx
+                msg = m._next_msg
+                m._next_msg = msg + 1
+                buf = m._next_buf
+                m._next_buf = buf + 1
+                pool.used += size + _HEAD
+                held[buf] = size + _HEAD
+                dst_pu, dst_pid = sdst
+                count += 3
+                if trace:
+                    key = data[0] if data else None
+                    # fmt: off
+                    ext((R_SEND_TO, now, name, pid, dst_pu, dst_pid, size, key, OK,
+                         R_BUF_ALLOC, now, name, buf, size, msg,
+                         R_MSG_SEND, now, name, msg, pid, dst_pu, dst_pid, data, buf))
+                    # fmt: on
+                direction.queue.append(InFlight(msg, address, (dst_pu, dst_pid), data, buf))
+                if direction.on_wire is None:  # the line is free: on the wire now
+                    item = direction.queue.popleft()
+                    direction.on_wire = item
+                    direction.arrived = False
+                    count += 1
+                    if trace:
+                        ext((R_LINK_TX, now, name, item.msg, direction.name, direction.dst_pu))
+                    n += 1
+                    arrival = now + direction.latency_us(len(item.data))
+                    push(heap, (arrival, n, transport.arrive, (m, direction)))
+                    if arrival < horizon:
+                        horizon = arrival
+                value = OK
             elif kind is Alarm:  # calls._alarm
                 us = svc.us
                 data = svc.data
@@ -329,11 +404,13 @@ def run_burst(m: Machine, proc: Process, now: int, until_us: int, limit: int) ->
                     if (
                         type(sdst) is tuple
                         and len(sdst) == 2
-                        and sdst[0] == name
                         and type(sdst[0]) is str
                         and type(sdst[1]) is int
                     ):
-                        sdst = sdst[1]  # (this PU, pid): the sender of a message, answered
+                        if sdst[0] == name:
+                            sdst = sdst[1]  # (this PU, pid): the sender of a message, answered
+                        else:
+                            kind = remote_kind
                     else:
                         kind = _OTHER
                 if size > _MAX_LEN or sdst == pid:
@@ -347,7 +424,7 @@ def run_burst(m: Machine, proc: Process, now: int, until_us: int, limit: int) ->
                 ):
                     kind = _OTHER
             else:
-                general = calls.cost(costs, svc)
+                general = calls.cost(pu.costs, svc)
                 if general is None:
                     m.now_us = now
                     m._count = count

@@ -17,15 +17,17 @@ from collections.abc import Callable
 from heapq import heappush
 from typing import TYPE_CHECKING, Any, Final
 
-from yamabico.kernel import calls
+from yamabico.kernel import calls, transport
+from yamabico.kernel.link import Direction
 from yamabico.kernel.pool import BUF_HEADER_BYTES
 from yamabico.kernel.pu import ProcessingUnit
 from yamabico.kernel.svc import Alarm, Compute, Io, Message, Send, Wait
-from yamabico.trace.events import ACTIVE, OK, RUNNING, WAIT
+from yamabico.trace.events import ACTIVE, OK, RUNNING, WAIT, Address
 from yamabico.trace.records import (
     R_BUF_ALLOC,
     R_BUF_FREE,
     R_COMPUTE,
+    R_LINK_RX,
     R_MSG_DELIVER,
     R_MSG_RECEIVE,
     R_MSG_SEND,
@@ -163,6 +165,121 @@ def compute(m: Machine, proc: Process, pu: ProcessingUnit, svc: Compute) -> Any:
     if m._trace:
         m._ext((R_COMPUTE, m.now_us, pu.name, proc.pid, us, OK))
     return OK
+
+
+def rcs_send(m: Machine, dst: Address, data: bytes) -> None:
+    """``transport.rcs_send`` of a message that fits (an alarm, a job, a device's).
+
+    ``send_local``, ``deliver`` and ``Machine.activate`` written out; a full pool or
+    a backlog goes to the general action.
+    """
+    pu = m.pus[dst[0]]
+    pool = pu.pool
+    size = len(data)
+    footprint = size + BUF_HEADER_BYTES
+    proc = pu.procs.get(dst[1])
+    if proc is None or pu.backlog or pool.used + footprint > pool.capacity:
+        transport.rcs_send(m, dst, data)
+        return
+    now = m.now_us
+    name = pu.name
+    pid = proc.pid
+    msg = m._next_msg
+    m._next_msg = msg + 1
+    buf = m._next_buf
+    m._next_buf = buf + 1
+    pool.used += footprint
+    pool.held[buf] = footprint
+    proc.queue.append((msg, (name, 0), data, buf))
+    if proc.state != WAIT or proc.faulted:
+        m._count += 3
+        if m._trace:
+            # fmt: off
+            m._ext((R_BUF_ALLOC, now, name, buf, size, msg,
+                    R_MSG_SEND, now, name, msg, 0, name, pid, data, buf,
+                    R_MSG_DELIVER, now, name, msg, pid, buf))
+            # fmt: on
+        return
+    m._count += 4
+    if m._trace:
+        # fmt: off
+        m._ext((R_BUF_ALLOC, now, name, buf, size, msg,
+                R_MSG_SEND, now, name, msg, 0, name, pid, data, buf,
+                R_MSG_DELIVER, now, name, msg, pid, buf,
+                R_STATE, now, name, pid, WAIT, ACTIVE, "message", msg))
+        # fmt: on
+    proc.state = ACTIVE
+    act = m._act + 1
+    m._act = act
+    proc.act_seq = act
+    heappush(pu.ready, (-proc.priority, act, pid))
+    m._dirty.append(pu)
+
+
+def arrive(m: Machine, direction: Direction) -> None:
+    """``transport.arrive`` and ``land`` of a message that fits at its destination.
+
+    ``alloc``, ``free_buffer`` (with nothing waiting for a buffer of the source PU),
+    ``deliver`` and ``Machine.activate`` written out; anything else goes the
+    general way from where it differs.
+    """
+    direction.arrived = True
+    dst_pu = m.pus[direction.dst_pu]
+    item = direction.on_wire
+    assert item is not None  # kernel invariant: arrive follows start_tx
+    data = item.data
+    size = len(data)
+    footprint = size + BUF_HEADER_BYTES
+    pool = dst_pu.pool
+    if pool.used + footprint > pool.capacity:
+        dst_pu.blocked_links.append(direction)
+        return
+    src_pu = m.pus[direction.src_pu]
+    proc = dst_pu.procs.get(item.dst[1])
+    if proc is None or src_pu.backlog or src_pu.blocked_links:
+        transport.land(m, direction, dst_pu, item)
+        return
+    now = m.now_us
+    name = dst_pu.name
+    pid = proc.pid
+    msg = item.msg
+    buf = m._next_buf
+    m._next_buf = buf + 1
+    pool.used += footprint
+    pool.held[buf] = footprint
+    src_pool = src_pu.pool
+    src_pool.used -= src_pool.held.pop(item.src_buf)
+    proc.queue.append((msg, item.src, data, buf))
+    wakes = proc.state == WAIT and not proc.faulted
+    if not wakes:
+        m._count += 4
+        if m._trace:
+            # fmt: off
+            m._ext((R_BUF_ALLOC, now, name, buf, size, msg,
+                    R_LINK_RX, now, name, msg, direction.name, direction.src_pu,
+                    R_BUF_FREE, now, src_pu.name, item.src_buf,
+                    R_MSG_DELIVER, now, name, msg, pid, buf))
+            # fmt: on
+    else:
+        m._count += 5
+        if m._trace:
+            # fmt: off
+            m._ext((R_BUF_ALLOC, now, name, buf, size, msg,
+                    R_LINK_RX, now, name, msg, direction.name, direction.src_pu,
+                    R_BUF_FREE, now, src_pu.name, item.src_buf,
+                    R_MSG_DELIVER, now, name, msg, pid, buf,
+                    R_STATE, now, name, pid, WAIT, ACTIVE, "message", msg))
+            # fmt: on
+        proc.state = ACTIVE
+        act = m._act + 1
+        m._act = act
+        proc.act_seq = act
+        heappush(dst_pu.ready, (-proc.priority, act, pid))
+        m._dirty.append(dst_pu)
+    direction.on_wire = None
+    direction.arrived = False
+    if direction.queue:
+        transport.start_tx(m, direction)
 
 
 #: The fast handlers by SVC type, beside the general ones for the rest.

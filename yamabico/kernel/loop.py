@@ -20,7 +20,10 @@ from __future__ import annotations
 import heapq
 from typing import TYPE_CHECKING, Final
 
+from yamabico.kernel import transport
 from yamabico.kernel.burst import run_burst
+from yamabico.kernel.fast import arrive as fast_arrive
+from yamabico.kernel.fast import rcs_send as fast_rcs_send
 from yamabico.kernel.settle import settle_fast
 
 if TYPE_CHECKING:
@@ -38,6 +41,9 @@ def fast_loop(m: Machine, until_us: int, limit: int) -> str:
     dirty = m._dirty
     trace = m._trace
     flush_at = m._flush_at
+    shared = (heap, dirty, m._handlers, busy_done, trace, flush_at)
+    rcs_send = transport.rcs_send
+    arrive = transport.arrive
     while True:
         if m._stop_reason is not None:
             return m._stop_reason
@@ -54,7 +60,11 @@ def fast_loop(m: Machine, until_us: int, limit: int) -> str:
             proc, token = args
             if token == proc.token and not proc.faulted:
                 proc.busy_end = None
-                run_burst(m, proc, now, until_us, limit)
+                run_burst(m, shared, proc, now, until_us, limit)
+        elif action is rcs_send:
+            fast_rcs_send(*args)
+        elif action is arrive:
+            fast_arrive(*args)
         else:
             action(*args)
         if dirty:

@@ -9,6 +9,7 @@ switching at a definite time slice is not necessary and is even harmful."
 from __future__ import annotations
 
 import heapq
+from typing import Any
 
 from yamabico.kernel.costs import CostModel
 from yamabico.kernel.device import DeviceHandler
@@ -24,6 +25,7 @@ class ProcessingUnit:
     __slots__ = (
         "backlog",
         "blocked_links",
+        "burst",
         "busy_us",
         "costs",
         "devices",
@@ -53,6 +55,8 @@ class ProcessingUnit:
         self.blocked_links: list[Direction] = []
         self.busy_us = 0  # total time some process was running [us]
         self.run_start = 0  # when the running process was dispatched [us]
+        # What the fast path's bursts read of this PU, built at the first (kernel/burst.py).
+        self.burst: tuple[Any, ...] | None = None
 
     def push_ready(self, proc: Process) -> None:
         """Enter ``proc`` (now active) in the ready list."""
