@@ -31,7 +31,7 @@ or the push). ``tests/kernel/test_fast_path.py`` holds all of it to the general 
 
 from __future__ import annotations
 
-import heapq
+from heapq import heappop, heappush
 from typing import TYPE_CHECKING, Any, Final
 
 from yamabico.kernel import calls, transport
@@ -122,11 +122,13 @@ def classify(svc: Any, pu_name: str, pid: int) -> tuple[Any, Any]:
     return _OTHER, 0
 
 
-def pu_constants(pu: ProcessingUnit) -> tuple[Any, ...]:
-    """What a burst on ``pu`` reads of it and never changes, in one tuple (cached).
+def constants(m: Machine, pu: ProcessingUnit) -> tuple[Any, ...]:
+    """What a burst on ``pu`` reads and never changes after boot, as one tuple (cached).
 
     A burst starts at nearly every busy end of a multi-PU run: unpacking one tuple
-    is cheaper than a dozen attribute loads.
+    is cheaper than two dozen attribute loads. With them: each size's ``Send``
+    cost, and which pid of this PU each process's own address object stands for
+    (-1: another PU's), so that a reply to ``msg.sender`` is resolved by identity.
     """
     consts = pu.burst
     if consts is None:
@@ -135,8 +137,6 @@ def pu_constants(pu: ProcessingUnit) -> tuple[Any, ...]:
         consts = pu.burst = (
             pu.name,
             costs.wait_us,
-            costs.send_us,
-            costs.send_per_byte_us,
             costs.compute_us,
             costs.alarm_us,
             costs.switch_us,
@@ -145,29 +145,38 @@ def pu_constants(pu: ProcessingUnit) -> tuple[Any, ...]:
             pool.capacity,
             pu.procs,
             pu.ready,
+            pu.links,
+            m.pus,
+            [costs.send_us + costs.send_per_byte_us * size for size in range(calls.MAX_LEN + 1)],
+            {
+                id(other.address): (other.pid if unit is pu else -1)
+                for unit in m.pus.values()
+                for other in unit.procs.values()
+            },
+            m._heap,
+            m._dirty,
+            m._handlers,
+            m._busy_action,
+            m._trace,
+            m._flush_at,
         )
     return consts
 
 
-def run_burst(
-    m: Machine, shared: tuple[Any, ...], proc: Process, now: int, until_us: int, limit: int
-) -> None:
+def run_burst(m: Machine, proc: Process, now: int, until_us: int, limit: int) -> None:
     """Carry out the end of ``proc``'s busy period at ``now``, then run ahead.
 
-    ``shared`` is the fast loop's ``(heap, dirty, handlers, busy_done, trace,
-    flush_at)``. Returns when the next busy end of its PU has been pushed on the
-    heap, when the PU has nothing to run, or when a general handler left the
-    dispatcher to the caller's settle (``m._dirty`` not empty). The clock, the event
-    count and the insertion counter live in locals and are written back to ``m``
-    before any code outside this function runs (a handler, the sink, the settle, a
-    fault); so does the running process's pending SVC.
+    Returns when the next busy end of its PU has been pushed on the heap, when the
+    PU has nothing to run, or when a general handler left the dispatcher to the
+    caller's settle (``m._dirty`` not empty). The clock, the event count and the
+    insertion counter live in locals and are written back to ``m`` before any code
+    outside this function runs (a handler, the sink, the settle, a fault); so does
+    the running process's pending SVC.
     """
     pu = proc.unit
     (
         name,
         wait_us,
-        send_us,
-        per_byte_us,
         compute_us,
         alarm_us,
         switch_us,
@@ -176,15 +185,17 @@ def run_burst(
         capacity,
         procs,
         ready,
-    ) = pu.burst or pu_constants(pu)
-    heap, dirty, handlers, busy_done, trace, flush_at = shared
-    links = pu.links
-    pus = m.pus
-    push = heapq.heappush
-    pop = heapq.heappop
-    rcs_send = transport.rcs_send
-    resume_kind = _RESUME
-    remote_kind = _REMOTE
+        links,
+        pus,
+        send_cost,
+        addresses,
+        heap,
+        dirty,
+        handlers,
+        busy_done,
+        trace,
+        flush_at,
+    ) = pu.burst or constants(m, pu)
     ext = m._ext
     count = m._count
     n = m._n
@@ -198,7 +209,12 @@ def run_burst(
     address = proc.address
     svc: Any = proc.pending
     proc.pending = None
-    kind, sdst = classify(svc, name, pid)
+    known = proc.pending_kind  # how the burst that pushed this end classified it
+    if known is not None and known[0] is svc:
+        kind = known[1]
+        sdst = known[2]
+    else:
+        kind, sdst = classify(svc, name, pid)
     end = 0
     while True:  # one process after another, for as long as run-ahead allows
         top = None
@@ -302,13 +318,13 @@ def run_burst(
                         proc.resume = OK  # the sender's step, when it runs again
                         top = target
                         break
-                    push(ready, (-target.priority, act, sdst))
+                    heappush(ready, (-target.priority, act, sdst))
                     value = OK  # equal or lower never preempts: nothing to settle
-            elif kind is resume_kind:
+            elif kind is _RESUME:
                 value = proc.resume
                 proc.resume = None
             elif (
-                kind is remote_kind
+                kind is _REMOTE
                 and (direction := links.get(sdst[0])) is not None
                 and sdst[1] in pus[sdst[0]].procs
                 and pool.used + (size := len(data := svc.data)) + _HEAD <= capacity
@@ -338,7 +354,7 @@ def run_burst(
                         ext((R_LINK_TX, now, name, item.msg, direction.name, direction.dst_pu))
                     n += 1
                     arrival = now + direction.latency_us(len(item.data))
-                    push(heap, (arrival, n, transport.arrive, (m, direction)))
+                    heappush(heap, (arrival, n, transport.arrive, (m, direction)))
                     if arrival < horizon:
                         horizon = arrival
                 value = OK
@@ -349,7 +365,7 @@ def run_burst(
                 if trace:
                     ext((R_ALARM, now, name, pid, us, len(data), OK))
                 n += 1
-                push(heap, (now + us, n, rcs_send, (m, address, data)))
+                heappush(heap, (now + us, n, transport.rcs_send, (m, address, data)))
                 if now + us < horizon:
                     horizon = now + us
                 value = OK
@@ -398,22 +414,37 @@ def run_burst(
                     kind = _OTHER
             elif kind is Send and type(svc.data) is bytes:
                 size = len(svc.data)
-                cost = send_us + per_byte_us * (size if size < _MAX_LEN else _MAX_LEN)
                 sdst = svc.dst
-                if type(sdst) is not int:
-                    if (
-                        type(sdst) is tuple
-                        and len(sdst) == 2
-                        and type(sdst[0]) is str
-                        and type(sdst[1]) is int
-                    ):
-                        if sdst[0] == name:
-                            sdst = sdst[1]  # (this PU, pid): the sender of a message, answered
-                        else:
-                            kind = remote_kind
+                if size <= _MAX_LEN:
+                    cost = send_cost[size]
+                    if type(sdst) is int:
+                        if sdst == pid:
+                            kind = _OTHER
                     else:
-                        kind = _OTHER
-                if size > _MAX_LEN or sdst == pid:
+                        local = addresses.get(id(sdst))  # a process's own address object?
+                        if local is None:  # some other object: look at it
+                            if (
+                                type(sdst) is tuple
+                                and len(sdst) == 2
+                                and type(sdst[0]) is str
+                                and type(sdst[1]) is int
+                            ):
+                                if sdst[0] != name:
+                                    kind = _REMOTE
+                                elif sdst[1] != pid:
+                                    sdst = sdst[1]  # (this PU, pid)
+                                else:
+                                    kind = _OTHER
+                            else:
+                                kind = _OTHER
+                        elif local < 0:
+                            kind = _REMOTE
+                        elif local != pid:
+                            sdst = local  # the sender of a message received, answered
+                        else:
+                            kind = _OTHER
+                else:
+                    cost = send_cost[_MAX_LEN]
                     kind = _OTHER
             elif kind is Alarm:
                 cost = alarm_us
@@ -441,8 +472,9 @@ def run_burst(
                 m._count = count
                 m._n = n
                 proc.pending = svc
+                proc.pending_kind = (svc, kind, sdst)
                 proc.busy_end = end
-                push(heap, (end, n, busy_done, (proc, proc.token)))
+                heappush(heap, (end, n, busy_done, (proc, proc.token)))
                 settle_fast(m)
                 return
             # -- run-ahead to (end, n), or schedule it as the plain loop does
@@ -466,8 +498,9 @@ def run_burst(
             m._count = count
             m._n = n
             proc.pending = svc
+            proc.pending_kind = (svc, kind, sdst)
             proc.busy_end = end
-            push(heap, (end, n, busy_done, (proc, proc.token)))
+            heappush(heap, (end, n, busy_done, (proc, proc.token)))
             return
         # -- the dispatcher, for this PU: the only one that changed (Machine._reschedule)
         if top is None:  # `proc` went to wait: the highest active one, if any
@@ -475,7 +508,7 @@ def run_burst(
                 _, act, tpid = ready[0]
                 cand = procs[tpid]
                 if cand.state != ACTIVE or cand.act_seq != act or cand.faulted:
-                    pop(ready)  # a stale entry (lazy deletion)
+                    heappop(ready)  # a stale entry (lazy deletion)
                     continue
                 top = cand
                 break
@@ -490,10 +523,10 @@ def run_burst(
                 m._n = n
                 dirty.append(pu)  # no switch time: the general settle steps it at once
                 return
-            pop(ready)
+            heappop(ready)
         else:  # `proc` woke `top`, of a higher priority: Machine._preempt
             if switch_us <= 0:
-                push(ready, (-top.priority, top.act_seq, top.pid))
+                heappush(ready, (-top.priority, top.act_seq, top.pid))
                 m.now_us = now
                 m._count = count
                 m._n = n
@@ -509,7 +542,7 @@ def run_burst(
             act = m._act + 1
             m._act = act
             proc.act_seq = act
-            push(ready, (-proc.priority, act, pid))
+            heappush(ready, (-proc.priority, act, pid))
         # Machine._dispatch
         proc = top
         pid = top.pid
@@ -538,7 +571,7 @@ def run_burst(
         n += 1
         svc = top.pending
         if svc is None:
-            kind = resume_kind
+            kind = _RESUME
         else:  # preempted while paying an SVC's cost: it takes effect at this end
             top.pending = None
             kind, sdst = classify(svc, name, pid)
@@ -563,6 +596,7 @@ def run_burst(
         m._count = count
         m._n = n
         top.pending = svc
+        top.pending_kind = (svc, kind, sdst)
         top.busy_end = end
-        push(heap, (end, n, busy_done, (top, top.token)))
+        heappush(heap, (end, n, busy_done, (top, top.token)))
         return

@@ -123,7 +123,7 @@ def _dst_arg(dst: object) -> object:
 def _send(m: Machine, proc: Process, pu: ProcessingUnit, svc: Send) -> str:
     """Send a message: "The length of a message should be from 0 to 255"."""
     data = svc.data
-    src = proc.ctx.address
+    src = proc.address
     target = _resolve(m, pu, svc.dst)
     if not isinstance(data, bytes | bytearray) or len(data) > MAX_LEN:
         status = EINVAL

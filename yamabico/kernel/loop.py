@@ -41,7 +41,6 @@ def fast_loop(m: Machine, until_us: int, limit: int) -> str:
     dirty = m._dirty
     trace = m._trace
     flush_at = m._flush_at
-    shared = (heap, dirty, m._handlers, busy_done, trace, flush_at)
     rcs_send = transport.rcs_send
     arrive = transport.arrive
     while True:
@@ -60,7 +59,7 @@ def fast_loop(m: Machine, until_us: int, limit: int) -> str:
             proc, token = args
             if token == proc.token and not proc.faulted:
                 proc.busy_end = None
-                run_burst(m, shared, proc, now, until_us, limit)
+                run_burst(m, proc, now, until_us, limit)
         elif action is rcs_send:
             fast_rcs_send(*args)
         elif action is arrive:

@@ -67,6 +67,7 @@ class Process:
         "faulted",
         "gen",
         "pending",
+        "pending_kind",
         "pid",
         "priority",
         "program_name",
@@ -94,6 +95,9 @@ class Process:
         # until the next Wait ("freed after the message is processed by the receiver").
         self.current_buf: int | None = None
         self.pending: SVC | None = None  # the SVC whose cost is being paid
+        # (pending, kind, destination) as the fast path's burst classified it, so the
+        # burst that carries it out need not again (kernel/burst.py); checked by `is`.
+        self.pending_kind: tuple[Any, Any, Any] | None = None
         self.resume: Any = None  # the value to send into the generator next
         self.receiving = False  # blocked in Wait: take the queue head when dispatched
         self.remaining_us = 0  # CPU time still owed before `pending` takes effect
