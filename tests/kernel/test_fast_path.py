@@ -32,7 +32,7 @@ class _Batches:
 
 def final_state(m: Machine) -> tuple[Any, ...]:
     """What a run leaves behind besides its events: counters, clocks, every descriptor."""
-    procs = []
+    procs: list[tuple[Any, ...]] = []
     for name, pu in m.pus.items():
         procs.append((name, pu.pool.used, dict(pu.pool.held), pu.busy_us, list(pu.backlog)))
         for pid, p in pu.procs.items():
@@ -127,7 +127,7 @@ def _kind(event: Any) -> str:
 
 def _both_ways(build: Any, until_us: int) -> list[Any]:
     """The events and final state of a machine run fast, general, and fast untraced."""
-    runs = []
+    runs: list[tuple[Any, ...]] = []
     for fast, trace in ((True, True), (False, True), (True, False)):
         sink = ListSink() if trace else None
         m = Machine(sink=sink, trace=trace)
@@ -137,7 +137,7 @@ def _both_ways(build: Any, until_us: int) -> list[Any]:
         runs.append((reason, final_state(m), sink.events if sink is not None else None))
     assert runs[0] == runs[1]
     assert runs[2][:2] == runs[0][:2]
-    events: list[Any] = runs[0][2]
+    events: list[Any] = list(runs[0][2])
     return events
 
 
