@@ -18,9 +18,12 @@ kept in memory as records), the same with the event Structs built afterwards
 (``ListSink.events``), and with the MCAP writer (to a temporary file). Printed: the
 messages per second of CPU time (``time.process_time``) and of wall time, best of
 R runs interleaved, and each ratio to SimPy's (goals: in memory >= 1.0x, tracing
-off >= 2.5x, MCAP >= 0.7x).
+off >= 2.5x, MCAP >= 0.7x). The calibration printed first is the CPU time of
+``sum(range(10**8))`` (about 5.2 s on this VM on a usual day). ``--where`` also
+prints, per message, the CPU time of each stage of the MCAP path.
 
     python bench/bench_kernel.py [--messages N] [--repeat R] [--workload pingpong|relay|both]
+                                 [--where]
 """
 
 from __future__ import annotations
@@ -32,10 +35,11 @@ import time
 from collections.abc import Callable, Generator
 from typing import Any
 
+import msgspec
 import simpy
 
 from yamabico.kernel import SVC, Alarm, Compute, Context, Machine, Send, Wait
-from yamabico.trace import ListSink, NullSink
+from yamabico.trace import ListSink, NullSink, records
 from yamabico.trace.events import Address
 from yamabico.trace.sink import Sink
 from yamabico.trace.writer import McapWriter
@@ -253,15 +257,76 @@ def measure(runners: dict[str, Runner], n: int, repeat: int) -> dict[str, tuple[
     return best
 
 
+def calibration() -> float:
+    """CPU seconds of ``sum(range(10**8))``: how fast this interpreter runs today."""
+    c0 = time.process_time()
+    sum(range(10**8))
+    return time.process_time() - c0
+
+
+def where_mcap_time_goes(workload: str, n: int, repeat: int) -> None:
+    """Print the CPU time per message of each stage of the MCAP path, best of ``repeat``."""
+    build = yamabico_pingpong if workload == "pingpong" else yamabico_relay
+    peer = simpy_pingpong if workload == "pingpong" else simpy_relay
+    sink = ListSink()
+    m = build(n, sink)
+    batches = list(sink.batches())
+    encoder = msgspec.json.Encoder()
+
+    def events() -> list[list[Any]]:
+        return [records.events(seq, batch) for seq, batch in batches]
+
+    built = events()
+
+    def write() -> None:
+        with (
+            tempfile.TemporaryDirectory() as tmp,
+            McapWriter(os.path.join(tmp, "x.mcap"), scenario_name="bench", seed=0) as w,
+        ):
+            for batch in built:
+                w.emit_events(batch)
+
+    stages: dict[str, Callable[[], object]] = {
+        "simpy 4 (no trace)": lambda: peer(n),
+        "kernel, tracing off": lambda: build(n, None),
+        "kernel, records in memory": lambda: build(n, ListSink()),
+        "event Structs from records": events,
+        "JSON lines (encode_lines)": lambda: [encoder.encode_lines(b) for b in built],
+        "writer from Structs (all)": write,
+        "MCAP writer, whole run": lambda: _mcap(build, n),
+    }
+    best = dict.fromkeys(stages, float("inf"))
+    for _ in range(repeat):
+        for name, run in stages.items():
+            c0 = time.process_time()
+            run()
+            best[name] = min(best[name], time.process_time() - c0)
+    msgs = m.messages_sent
+    print(f"{workload}: where the MCAP path's CPU time goes, {msgs:,} messages, "
+          f"{m.events_emitted / msgs:.1f} events a message, best of {repeat}")  # fmt: skip
+    for name, cpu in best.items():
+        print(f"{name:28s} {cpu / msgs * 1e6:8.2f} us/message")
+    goal = best["simpy 4 (no trace)"] / 0.7
+    print(f"{'0.7x SimPy allows':28s} {goal / msgs * 1e6:8.2f} us/message")
+    print()
+
+
 def main() -> None:
     """Run each workload's contenders and print rates and ratios to SimPy."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--messages", type=int, default=100_000)
     parser.add_argument("--repeat", type=int, default=5)
     parser.add_argument("--workload", choices=("pingpong", "relay", "both"), default="both")
+    parser.add_argument(
+        "--where", action="store_true", help="also split the MCAP path's time by stage"
+    )
     args = parser.parse_args()
     workloads = ("pingpong", "relay") if args.workload == "both" else (args.workload,)
+    print(f"calibration: sum(range(10**8)) took {calibration():.2f} s of CPU")
+    print()
     for workload in workloads:
+        if args.where:
+            where_mcap_time_goes(workload, args.messages, args.repeat)
         best = measure(contenders(workload), args.messages, args.repeat)
         peer_cpu, peer_wall = best["simpy 4 (no trace)"]
         print(f"{workload}, {args.messages:,} messages, best of {args.repeat}")
