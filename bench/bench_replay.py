@@ -36,7 +36,7 @@ from collections import deque
 from pathlib import Path
 
 from yamabico.replay.audit import AUDIT, WORKER
-from yamabico.replay.sink import rerun_executable
+from yamabico.replay.viewer import rerun_executable
 from yamabico.sim.recording import record
 from yamabico.sim.scenario import load_text
 from yamabico.trace.reader import open_log

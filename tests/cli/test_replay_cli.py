@@ -16,7 +16,7 @@ import pytest
 from tests.replay.helpers import read_rrd, rerun_cli, small_machine
 from yamabico.cli import main
 from yamabico.replay import sink
-from yamabico.replay.sink import free_port, rerun_executable
+from yamabico.replay.viewer import WebViewer, free_port, rerun_executable
 from yamabico.trace.writer import McapWriter
 
 
@@ -208,14 +208,14 @@ def test_a_viewer_that_cannot_open_its_window_is_one_line_error(
 def test_serve_prints_the_local_url_and_cleans_up(
     log: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    served: list[sink.WebViewer] = []
+    served: list[WebViewer] = []
 
-    def wait(self: sink.WebViewer) -> int:  # instead of blocking until Ctrl-C
+    def wait(self: WebViewer) -> int:  # instead of blocking until Ctrl-C
         served.append(self)
         self.stop()
         return 0
 
-    monkeypatch.setattr(sink.WebViewer, "wait", wait)
+    monkeypatch.setattr(WebViewer, "wait", wait)
     code, stdout, _ = run(["replay", str(log), "--serve"], capsys)
     assert code == 0 and served
     url = served[0].url

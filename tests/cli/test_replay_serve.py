@@ -18,7 +18,7 @@ from tests.replay.helpers import small_machine
 from yamabico.cli import main
 from yamabico.cli import replay as replay_cli
 from yamabico.replay import SaveTarget, replay_log
-from yamabico.replay.sink import free_port
+from yamabico.replay.viewer import free_port
 from yamabico.trace.writer import McapWriter
 
 ROOT = Path(__file__).resolve().parents[2]

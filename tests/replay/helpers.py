@@ -14,7 +14,7 @@ from rerun.chunk import RrdReader
 from yamabico.kernel import SVC, Alarm, Compute, Context, Machine, Send, Wait
 from yamabico.replay import SaveTarget, replay_events
 from yamabico.replay.core import ReplayResult
-from yamabico.replay.sink import rerun_executable
+from yamabico.replay.viewer import rerun_executable
 from yamabico.trace import ListSink
 from yamabico.trace.events import Event
 

@@ -10,17 +10,9 @@ from typing import Any
 import pytest
 
 from yamabico.outputs import OutputError
-from yamabico.replay import sink
-from yamabico.replay.sink import (
-    ReplayTargetError,
-    SaveTarget,
-    StreamTarget,
-    connect_url,
-    display_available,
-    plan,
-    rrd_path_for,
-    serve_web,
-)
+from yamabico.replay import sink, viewer
+from yamabico.replay.sink import SaveTarget, StreamTarget, display_available, plan, rrd_path_for
+from yamabico.replay.viewer import ReplayTargetError, connect_url, serve_web
 
 
 def test_no_flag_spawns_the_viewer_when_there_is_a_display(
@@ -79,7 +71,7 @@ def test_bad_flags_are_user_errors(tmp_path: Path) -> None:
 
 
 def test_connecting_to_nobody_fails_early() -> None:
-    target = StreamTarget(f"rerun+http://127.0.0.1:{sink.free_port()}/proxy")
+    target = StreamTarget(f"rerun+http://127.0.0.1:{viewer.free_port()}/proxy")
     with pytest.raises(ReplayTargetError, match="no viewer answers"):
         target.attach(None, None)  # type: ignore[arg-type]
 
@@ -138,7 +130,7 @@ def test_the_native_viewer_is_started_on_localhost(
             return 1
 
     monkeypatch.setattr(subprocess, "Popen", Dead)
-    port = sink.free_port()
+    port = viewer.free_port()
     with pytest.raises(ReplayTargetError, match="viewer failed: Error: no X server; use --save"):
-        sink.start_viewer(port, executable="rerun")
+        viewer.start_viewer(port, executable="rerun")
     assert started == [["rerun", "--bind", "127.0.0.1", "--port", str(port), "--expect-data-soon"]]

@@ -22,7 +22,8 @@ from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
     from yamabico.replay.core import ReplayResult, replay_events, replay_log
-    from yamabico.replay.sink import Plan, SaveTarget, StreamTarget, Target, plan, serve_web
+    from yamabico.replay.sink import Plan, SaveTarget, StreamTarget, Target, plan
+    from yamabico.replay.viewer import serve_web
 
 _WHERE = {
     "ReplayResult": "core",
@@ -33,7 +34,7 @@ _WHERE = {
     "StreamTarget": "sink",
     "Target": "sink",
     "plan": "sink",
-    "serve_web": "sink",
+    "serve_web": "viewer",
 }
 
 __all__ = [
