@@ -84,13 +84,13 @@ def test_a_failure_saved_in_the_shared_examples_folder_is_replayed_first_by_anot
     shared = tmp_path / "examples"
     config = CampaignConfig(examples=SLICE_EXAMPLES, seed=0)
     with SerialEngine() as engine:
-        found, _ = run_slices(config, engine, examples_db=str(shared))
+        found, _ = run_slices(config, engine, examples_db=(str(shared),))
     assert found.failure is not None and (found.found_at or 0) > 1
     assert any(shared.rglob("*"))  # the worker's failure is in the shared folder
     # Another worker, another seed: the saved failure is its first example.
     other = CampaignConfig(examples=SLICE_EXAMPLES, seed=12345)
     with SerialEngine() as engine:
-        again, _ = run_slices(other, engine, examples_db=str(shared))
+        again, _ = run_slices(other, engine, examples_db=(str(shared),))
     assert again.found_at == 1
     assert again.failure is not None and again.failure.failed == found.failure.failed
     # Without the folder, the same seed has to find it on its own.

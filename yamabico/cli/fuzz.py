@@ -186,9 +186,11 @@ def _check_out_dir(folder: Path) -> None:
 )
 @click.option(
     "--examples-db",
-    type=click.Path(file_okay=False, path_type=Path),
-    default=None,
-    help="A folder of failing examples shared by every worker: replayed first, then added to.",
+    "examples_dbs",
+    multiple=True,
+    metavar="DIR|redis://HOST:PORT/DB",
+    help="Failing examples shared by every worker, replayed first, then added to: a folder "
+    "or a Redis server; repeat it to use several (each example goes to all).",
 )
 @json_option
 @quiet_option
@@ -204,7 +206,7 @@ def fuzz(
     cluster: str | None = None,
     ledger_path: Path | None = None,
     resume: bool = False,
-    examples_db: Path | None = None,
+    examples_dbs: tuple[str, ...] = (),
 ) -> None:
     """Fuzz the kernel with generated machines; shrink and save any counterexample.
 
@@ -214,10 +216,12 @@ def fuzz(
       yamabico fuzz --examples 5000 --seed 7 --out /tmp/fuzz
       yamabico fuzz --props my.props         # a property failing is a counterexample
       yamabico fuzz --examples 100000 --workers 8 --resume   # a long campaign, resumable
+      yamabico fuzz --cluster tcp://sched:8786 --examples-db redis://cache:6379/0
     """
     # Imported here: Hypothesis takes a quarter of a second to load, which every
     # other command would pay at start-up.
     from yamabico.fleet import open_engine
+    from yamabico.fleet.examples import check_store
     from yamabico.fleet.ledger import LEDGER_NAME, Ledger, source_commit
     from yamabico.fuzz.campaign import CampaignConfig
     from yamabico.fuzz.counterexample import write_counterexample
@@ -236,11 +240,7 @@ def fuzz(
     ledger = Ledger(ledger_file)
     campaign_hash, commit = config_hash(config), source_commit()
     skip = frozenset(ledger.passed(COMMAND, campaign_hash, commit)) if resume else frozenset()
-    if examples_db is not None:
-        try:
-            examples_db.mkdir(parents=True, exist_ok=True)
-        except OSError as exc:
-            raise YamabicoError(f"--examples-db {examples_db}: {exc.strerror}") from None
+    stores = tuple(check_store(spec) for spec in examples_dbs)
     # Commands must stay on one line to be copied; piped, no colour and no padding.
     out = Console(soft_wrap=True, highlight=False, no_color=not stdout_is_terminal())
     err = Console(stderr=True)
@@ -271,7 +271,7 @@ def fuzz(
             config,
             engine,
             skip=skip,
-            examples_db=None if examples_db is None else str(examples_db),
+            examples_db=stores,
             on_slice=ledger_row,
         )
         failure = result.failure

@@ -30,6 +30,7 @@ from typing import Final
 from hypothesis.errors import HypothesisDeprecationWarning
 
 from yamabico.fleet import Engine
+from yamabico.fleet.examples import open_store
 from yamabico.fuzz.campaign import CampaignConfig, CampaignResult, run_campaign
 from yamabico.fuzz.coverage import Coverage
 
@@ -53,7 +54,7 @@ class Slice:
 
     index: int
     config: CampaignConfig  # examples and seed of this slice
-    examples_db: str | None = None  # a folder of Hypothesis examples shared by all slices
+    examples_db: tuple[str, ...] = ()  # stores of failing examples shared by all slices
 
     @property
     def unit(self) -> str:
@@ -70,7 +71,7 @@ class SliceResult:
     duration_s: float
 
 
-def cut(config: CampaignConfig, *, examples_db: str | None = None) -> list[Slice]:
+def cut(config: CampaignConfig, *, examples_db: tuple[str, ...] = ()) -> list[Slice]:
     """The campaign's slices, in order."""
     out = []
     for index, start in enumerate(range(0, config.examples, SLICE_EXAMPLES)):
@@ -96,11 +97,7 @@ def config_hash(config: CampaignConfig) -> str:
 
 def run_slice(piece: Slice) -> SliceResult:
     """Run one slice (on whichever worker the engine gives it to)."""
-    database = None
-    if piece.examples_db is not None:
-        from hypothesis.database import DirectoryBasedExampleDatabase
-
-        database = DirectoryBasedExampleDatabase(piece.examples_db)
+    database = open_store(piece.examples_db)  # opened here: a Redis client is not picklable
     start = time.perf_counter()
     with warnings.catch_warnings():
         # On a Dask worker, the worker's own threads draw from the global ``random``
@@ -136,7 +133,7 @@ def run_slices(
     engine: Engine,
     *,
     skip: frozenset[str] = frozenset(),
-    examples_db: str | None = None,
+    examples_db: tuple[str, ...] = (),
     on_slice: Callable[[SliceResult], None] | None = None,
 ) -> tuple[CampaignResult, list[SliceResult]]:
     """Run the campaign's slices on ``engine``; its merged result and the slices run.
