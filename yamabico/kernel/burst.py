@@ -12,16 +12,21 @@ dispatches the next active process, a ``Send`` that wakes a higher priority pree
 the sender and dispatches the receiver, and the context switch of the process
 switched in is one more busy end to run ahead to.
 
-Everything the common case touches is a local variable of one function: the PU's
-costs, pool, ready list and processes, the record buffer's ``extend``, the running
-process and its pid. The common SVCs are carried out here, with the same records in
-the same order as their general handlers (``calls.py``, ``transport.py``) and the
-same steps as the dispatcher's methods (``Machine._reschedule``, ``_preempt``,
-``_dispatch``): ``Compute``; ``Wait`` (a message queued, or into the wait state);
-``Send`` of bytes to another process of the same PU with room in the pool;
-``Alarm``. Anything else (a bad argument, a full pool, another PU, a device, a
-buffer that something waits for) goes to the machine's handler table and the
-general settle, and the burst goes on afterwards if run-ahead still allows.
+Everything the common case touches is a local variable of one function: the clock,
+the event count, the insertion counter, the PU's costs, pool, ready list and
+processes, the record buffer's ``extend``, the running process, its pid and its
+generator's ``send``. That is why :func:`run_burst` is one long function, against
+the rule of small units: every call or attribute load taken out of it is paid at
+every SVC of every run (docs/kernel.md has the measurements). The common SVCs are
+carried out here, with the same records in the same order as their general handlers
+(``calls.py``, ``transport.py``) and the same steps as the dispatcher's methods
+(``kernel/dispatch.py``): ``Compute``; ``Wait`` (a message queued, or into the wait
+state); ``Send`` of bytes with room in the pool, to another process of the same PU
+or across a link to another PU; ``Alarm``. Anything else (a bad argument, a full
+pool, a device, a buffer that something waits for) goes to the machine's handler
+table and the general settle, and the burst goes on afterwards if run-ahead still
+allows. What each SVC is for the burst is decided once, when it is yielded
+(``kernel/kinds.py``).
 
 Each insertion number is taken when the plain loop would take it, so whatever is
 scheduled later keeps its place, and ``now_us`` is the same at every step.
@@ -35,9 +40,9 @@ from heapq import heappop, heappush
 from typing import TYPE_CHECKING, Any, Final
 
 from yamabico.kernel import calls, transport
+from yamabico.kernel.kinds import OTHER, REMOTE, RESUME, classify, constants
 from yamabico.kernel.link import InFlight
 from yamabico.kernel.pool import BUF_HEADER_BYTES
-from yamabico.kernel.pu import ProcessingUnit
 from yamabico.kernel.settle import settle_fast
 from yamabico.kernel.svc import Alarm, Compute, Message, Send, Wait
 from yamabico.trace.events import ACTIVE, OK, RUNNING, WAIT
@@ -60,107 +65,9 @@ if TYPE_CHECKING:
     from yamabico.kernel.process import Process
 
 
-class _Marker:
-    """A kind of pending step that is not an SVC type."""
-
-    __slots__ = ("name",)
-
-    def __init__(self, name: str) -> None:
-        self.name = name
-
-    def __repr__(self) -> str:
-        return self.name
-
-
 _BLOCKED: Final = calls.BLOCKED
-#: No SVC pending: the program is sent the value waiting for it (``Process.resume``).
-_RESUME: Final = _Marker("RESUME")
-#: Not a common case: carried out through the machine's handler table.
-_OTHER: Final = _Marker("OTHER")
-#: A ``Send`` to another PU (carried out here when a link joins them and it fits).
-_REMOTE: Final = _Marker("REMOTE")
 _MAX_LEN: Final = calls.MAX_LEN
 _HEAD: Final = BUF_HEADER_BYTES
-
-
-def classify(svc: Any, pu_name: str, pid: int) -> tuple[Any, Any]:
-    """What the burst does with the pending ``svc`` of process ``pid`` of ``pu_name``.
-
-    Its kind: ``Compute``, ``Wait``, ``Send``, ``Alarm`` when it is a common case
-    as far as the SVC itself tells (the arguments' types and ranges: what the
-    machine's state decides is checked when it takes effect), ``_RESUME`` for no
-    SVC, ``_REMOTE`` for a ``Send`` to ``(pu, pid)`` of another PU, else ``_OTHER``;
-    and for a ``Send``, the local pid it goes to (or that address). The burst's
-    cost step decides the same, written out.
-    """
-    kind = type(svc)
-    if svc is None:
-        return _RESUME, 0
-    if kind is Wait:
-        return Wait, 0
-    if kind is Compute:
-        us = svc.us
-        return (Compute if type(us) is int and us >= 0 else _OTHER), 0
-    if kind is Send:
-        dst = svc.dst
-        data = svc.data
-        if type(data) is not bytes or len(data) > _MAX_LEN:
-            return _OTHER, 0
-        if type(dst) is int:
-            return (Send, dst) if dst != pid else (_OTHER, 0)
-        if type(dst) is tuple and len(dst) == 2 and type(dst[0]) is str and type(dst[1]) is int:
-            if dst[0] != pu_name:
-                return _REMOTE, dst
-            if dst[1] != pid:
-                return Send, dst[1]
-        return _OTHER, 0
-    if kind is Alarm:
-        us = svc.us
-        data = svc.data
-        if type(us) is int and us >= 0 and type(data) is bytes and len(data) <= _MAX_LEN:
-            return Alarm, 0
-    return _OTHER, 0
-
-
-def constants(m: Machine, pu: ProcessingUnit) -> tuple[Any, ...]:
-    """What a burst on ``pu`` reads and never changes after boot, as one tuple (cached).
-
-    A burst starts at nearly every busy end of a multi-PU run: unpacking one tuple
-    is cheaper than two dozen attribute loads. With them: each size's ``Send``
-    cost, and which pid of this PU each process's own address object stands for
-    (-1: another PU's), so that a reply to ``msg.sender`` is resolved by identity.
-    """
-    consts = pu.burst
-    if consts is None:
-        costs = pu.costs
-        pool = pu.pool
-        consts = pu.burst = (
-            pu.name,
-            costs.wait_us,
-            costs.compute_us,
-            costs.alarm_us,
-            costs.switch_us,
-            pool,
-            pool.held,
-            pool.capacity,
-            pu.procs,
-            pu.ready,
-            pu.links,
-            m.pus,
-            [costs.send_us + costs.send_per_byte_us * size for size in range(calls.MAX_LEN + 1)],
-            {
-                id(other.address): (other.pid if unit is pu else -1)
-                for unit in m.pus.values()
-                for other in unit.procs.values()
-            },
-            m._heap,
-            m._dirty,
-            m._handlers,
-            m._busy_action,
-            m._trace,
-            m._flush_at,
-        )
-    return consts
 
 
 def run_burst(m: Machine, proc: Process, now: int, until_us: int, limit: int) -> None:
@@ -320,11 +227,11 @@ def run_burst(m: Machine, proc: Process, now: int, until_us: int, limit: int) ->
                         break
                     heappush(ready, (-target.priority, act, sdst))
                     value = OK  # equal or lower never preempts: nothing to settle
-            elif kind is _RESUME:
+            elif kind is RESUME:
                 value = proc.resume
                 proc.resume = None
             elif (
-                kind is _REMOTE
+                kind is REMOTE
                 and (direction := links.get(sdst[0])) is not None
                 and sdst[1] in pus[sdst[0]].procs
                 and pool.used + (size := len(data := svc.data)) + _HEAD <= capacity
@@ -411,7 +318,7 @@ def run_burst(m: Machine, proc: Process, now: int, until_us: int, limit: int) ->
                     cost = compute_us + us
                 else:
                     cost = compute_us
-                    kind = _OTHER
+                    kind = OTHER
             elif kind is Send and type(svc.data) is bytes:
                 size = len(svc.data)
                 sdst = svc.dst
@@ -419,7 +326,7 @@ def run_burst(m: Machine, proc: Process, now: int, until_us: int, limit: int) ->
                     cost = send_cost[size]
                     if type(sdst) is int:
                         if sdst == pid:
-                            kind = _OTHER
+                            kind = OTHER
                     else:
                         local = addresses.get(id(sdst))  # a process's own address object?
                         if local is None:  # some other object: look at it
@@ -430,22 +337,22 @@ def run_burst(m: Machine, proc: Process, now: int, until_us: int, limit: int) ->
                                 and type(sdst[1]) is int
                             ):
                                 if sdst[0] != name:
-                                    kind = _REMOTE
+                                    kind = REMOTE
                                 elif sdst[1] != pid:
                                     sdst = sdst[1]  # (this PU, pid)
                                 else:
-                                    kind = _OTHER
+                                    kind = OTHER
                             else:
-                                kind = _OTHER
+                                kind = OTHER
                         elif local < 0:
-                            kind = _REMOTE
+                            kind = REMOTE
                         elif local != pid:
                             sdst = local  # the sender of a message received, answered
                         else:
-                            kind = _OTHER
+                            kind = OTHER
                 else:
                     cost = send_cost[_MAX_LEN]
-                    kind = _OTHER
+                    kind = OTHER
             elif kind is Alarm:
                 cost = alarm_us
                 us = svc.us
@@ -453,7 +360,7 @@ def run_burst(m: Machine, proc: Process, now: int, until_us: int, limit: int) ->
                 if not (
                     type(us) is int and us >= 0 and type(data) is bytes and len(data) <= _MAX_LEN
                 ):
-                    kind = _OTHER
+                    kind = OTHER
             else:
                 general = calls.cost(pu.costs, svc)
                 if general is None:
@@ -464,7 +371,7 @@ def run_burst(m: Machine, proc: Process, now: int, until_us: int, limit: int) ->
                     m.fault(proc, pu, f"yielded {what}, which is not an SVC")
                     return
                 cost = general
-                kind = _OTHER
+                kind = OTHER
             end = now + cost
             n += 1
             if dirty:  # a general handler marked a PU: push and settle as the plain loop does
@@ -571,7 +478,7 @@ def run_burst(m: Machine, proc: Process, now: int, until_us: int, limit: int) ->
         n += 1
         svc = top.pending
         if svc is None:
-            kind = _RESUME
+            kind = RESUME
         else:  # preempted while paying an SVC's cost: it takes effect at this end
             top.pending = None
             kind, sdst = classify(svc, name, pid)
