@@ -18,9 +18,20 @@ from tests.cli.test_explore_cli import run_main
 from yamabico.explore import Limits, dfs
 from yamabico.explore.fuzzform import fuzz_target
 from yamabico.fuzz.ops import OpSend, OpWait
-from yamabico.fuzz.scenario import FuzzScenario, LinkSpec, ProcessSpec, PuSpec, to_toml
+from yamabico.fuzz.reproduce import fuzz_schedule
+from yamabico.fuzz.scenario import (
+    FuzzScenario,
+    LinkSpec,
+    ProcessSpec,
+    PuSpec,
+    build_machine,
+    parse_scenario,
+    to_toml,
+)
+from yamabico.kernel.choice import ScheduleChooser
 from yamabico.props import parse
 from yamabico.trace.reader import open_log
+from yamabico.trace.writer import McapWriter
 
 A_FIRST = """# id: a-first
 until msg_receive {dst_name = "R" and src_name = "A"}:
@@ -81,3 +92,60 @@ def test_explore_writes_a_fuzz_form_counterexample(
     # exploring the counterexample itself is refused: it replays a schedule
     code, _, err = run_main(["explore", ce["scenario"]], capsys)
     assert code == 2 and "[explore]" in err
+
+
+def _log_under(text: str, deviations: tuple[tuple[int, int], ...], path: Path) -> None:
+    """Record ``text``'s machine under ``deviations`` into a log that carries ``text``."""
+    scenario = parse_scenario(text)
+    with McapWriter(path, scenario_name=scenario.name, scenario_text=text, seed=0) as writer:
+        machine = build_machine(scenario, seed=0, sink=writer)
+        machine.chooser = ScheduleChooser(deviations)
+        machine.run(scenario.until_us, max_events=scenario.max_events)
+
+
+def test_reproduce_re_runs_a_fuzz_form_counterexample_under_its_schedule(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    scenario = tmp_path / "two-senders.toml"
+    scenario.write_text(two_senders(), encoding="utf-8")
+    props = tmp_path / "a-first.props"
+    props.write_text(A_FIRST, encoding="utf-8")
+    out_dir = tmp_path / "ce"
+    args = ["explore", str(scenario), "--props", str(props), "--out", str(out_dir)]
+    code, out, _ = run_main([*args, "--max-deviations", "1"], capsys)
+    assert code == 1, out
+    ce_log = next(out_dir.glob("*.mcap"))
+    assert f"re-run:         yamabico reproduce {ce_log}" in out.splitlines()
+    code, out, _ = run_main(["reproduce", str(ce_log), "--json"], capsys)
+    assert code == 0, out
+    verdict = json.loads(out)
+    assert verdict["identical"] and verdict["compared"] > 0
+    # the events of the log are those of the failing schedule, not of the default one
+    with open_log(ce_log) as log:
+        text = log.scenario_text
+        deviations = tuple(tuple(d) for d in json.loads(log.metadata["schedule"]))
+        recorded = list(log.events())
+    assert text is not None and fuzz_schedule(text) == deviations
+    default = tmp_path / "default.mcap"
+    _log_under(text, (), default)  # planted: the counterexample's text, the default's events
+    with open_log(default) as log:
+        assert list(log.events()) != recorded
+    code, out, _ = run_main(["reproduce", str(default), "--json"], capsys)
+    assert code == 1, out
+    assert json.loads(out)["divergence"] is not None
+    again = tmp_path / "again.mcap"
+    _log_under(text, deviations, again)  # repaired: the same text under its own schedule
+    code, out, _ = run_main(["reproduce", str(again)], capsys)
+    assert code == 0 and ": identical, " in out, out
+
+
+def test_a_malformed_schedule_of_a_fuzz_form_log_is_one_error_line(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    text = two_senders() + "\n[explore]\nschedule = [[3, 1], [2, 1]]\n"
+    with McapWriter(tmp_path / "bad2.mcap", scenario_name="x", scenario_text=text, seed=0) as w:
+        m = build_machine(parse_scenario(two_senders()), seed=0, sink=w)
+        m.run(1000)
+    code, _, err = run_main(["reproduce", str(tmp_path / "bad2.mcap")], capsys)
+    assert code == 2 and err.startswith("error: ") and "positions must increase" in err
+    assert len(err.strip().splitlines()) == 1

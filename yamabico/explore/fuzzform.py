@@ -8,7 +8,8 @@ fuzz form declares no latency ranges or faults.
 
 A failure is written as the scenario's text with an ``[explore] schedule`` table
 (the fuzz form's reader ignores tables it does not know) and a log recorded under
-that schedule, which ``yamabico replay`` and ``verify`` open like any other.
+that schedule, which ``yamabico replay`` and ``verify`` open like any other and
+``yamabico reproduce`` re-runs under the same schedule, read from the same table.
 """
 
 from __future__ import annotations
@@ -27,6 +28,7 @@ from yamabico.explore.scenario import (
     with_schedule,
     write_schedule_text,
 )
+from yamabico.fuzz.reproduce import fuzz_schedule
 from yamabico.fuzz.scenario import FuzzScenario, build_machine, parse_scenario
 from yamabico.kernel import Chooser, Machine
 from yamabico.kernel.choice import ScheduleChooser
@@ -99,6 +101,6 @@ def write_fuzz_counterexample(
     ) as writer:
         sink = counting_sink(writer, foxglove=False, start_time_ns=DEFAULT_START_TIME_NS)
         machine = build_machine(scenario, seed=seed, sink=sink)
-        machine.chooser = ScheduleChooser(deviations)
+        machine.chooser = ScheduleChooser(fuzz_schedule(ce_text) or ())  # as reproduce reads it
         machine.run(until, max_events=scenario.max_events)
-    return CounterexampleFiles(log_path, toml_path, name, rerun=False)
+    return CounterexampleFiles(log_path, toml_path, name)

@@ -82,15 +82,14 @@ class CounterexampleFiles:
     log: Path
     scenario: Path
     name: str
-    rerun: bool = True  # reproduce re-runs its schedule (a generated machine's: not yet)
 
     def commands(self) -> list[tuple[str, str]]:
         """``(what, shell command)`` pairs to replay, audit and re-run it."""
-        out = [
+        return [
             ("replay", f"yamabico replay {self.log}"),
             ("audit", f"yamabico verify {self.log}"),
+            ("re-run", f"yamabico reproduce {self.log}"),
         ]
-        return [*out, ("re-run", f"yamabico reproduce {self.log}")] if self.rerun else out
 
 
 def write_schedule_text(

@@ -11,12 +11,17 @@ difference, so memory stays flat however long the log is.
 
 Which scenario form: a fuzz scenario (``[kernel] form = "fuzz-1"``, see
 :mod:`yamabico.fuzz.scenario`) is rebuilt here; any other text goes to the
-simulator's loader (:func:`rerun_simulator`).
+simulator's loader (:func:`rerun_simulator`). Either may carry an ``[explore]
+schedule`` (a counterexample of ``yamabico explore``: the deviations from the
+default schedule, ``[[position, option], ...]``); the re-run replays it through a
+``ScheduleChooser``, so the log of a schedule other than the default is re-run
+exactly, and a log whose events came from another schedule diverges.
 """
 
 from __future__ import annotations
 
 import os
+import tomllib
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 
@@ -24,8 +29,11 @@ from yamabico.errors import NotALogError, YamabicoError
 from yamabico.fuzz.budget import bounded
 from yamabico.fuzz.scenario import build_machine, is_fuzz_scenario, parse_scenario
 from yamabico.kernel import Machine
+from yamabico.kernel.choice import ScheduleChooser
 from yamabico.sim.build import build
+from yamabico.sim.faults import schedule_table
 from yamabico.sim.scenario import load_text
+from yamabico.sim.tomlcheck import Checker
 from yamabico.trace.events import Event, RunEnd
 from yamabico.trace.reader import open_log
 from yamabico.trace.sink import Sink
@@ -117,12 +125,22 @@ class _Comparer:
             self.divergence = Divergence(extra.seq, extra, None, "the re-run ended here")
 
 
+def fuzz_schedule(text: str, source: str = "the fuzz scenario") -> tuple[tuple[int, int], ...] | None:
+    """The ``[explore] schedule`` of a fuzz-form text (checked as the simulator checks
+    it: positions increasing, options 1..255), or None when it has no ``[explore]``."""
+    raw = tomllib.loads(text).get("explore")  # parse_scenario has read it already
+    return None if raw is None else schedule_table(Checker(source, text), raw)
+
+
 def rerun_fuzz(
     text: str, seed: int, metadata: dict[str, str], sink: Sink, attach: Callable[[Machine], None]
 ) -> None:
-    """Re-run a fuzz scenario into ``sink``."""
+    """Re-run a fuzz scenario into ``sink`` (its ``[explore] schedule`` replayed)."""
     scenario = parse_scenario(text)
+    schedule = fuzz_schedule(text, f"the scenario of {metadata.get('scenario', 'the log')}")
     machine = build_machine(scenario, seed=seed, sink=bounded(sink, scenario.max_events))
+    if schedule is not None:
+        machine.chooser = ScheduleChooser(schedule)
     attach(machine)
     until_us = _int_meta(metadata, "duration_us", None)  # `yamabico record --duration`
     machine.run(scenario.until_us if until_us is None else until_us, max_events=scenario.max_events)
