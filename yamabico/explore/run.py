@@ -16,16 +16,15 @@ as it is on a recorded log.
 
 from __future__ import annotations
 
-import hashlib
-import json
 import sys
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
-from typing import Any
+from dataclasses import dataclass, field
+from typing import Any, Protocol
 
+from yamabico.explore.trail import final_state, footprint
 from yamabico.kernel import Choice, Machine
-from yamabico.kernel.choice import WORLD
-from yamabico.trace.events import Event, Fault, MsgReceive, MsgSend, RunEnd, Svc
+from yamabico.kernel.choice import ORDER
+from yamabico.trace.events import Event
 from yamabico.trace.sink import ListSink
 from yamabico.verify import verify
 
@@ -59,32 +58,60 @@ class Point:
 
 
 class Recorder:
-    """A chooser that follows ``prefix``, then ``fallback``, and records every point."""
+    """A chooser that follows ``prefix``, then ``fallback``, and records every point.
+
+    With ``stop`` (a reduced search), the recorder also notes the footprint of each
+    stretch of the run, from one choice point to the next, read off the records
+    (``trail.footprint``): the machine is flushed at every point, so the batches the
+    sink got since the previous point are exactly that stretch's events.
+    """
 
     def __init__(
-        self, prefix: Sequence[int], fallback: Callable[[Choice, int], int], sink: ListSink
+        self,
+        prefix: Sequence[int],
+        fallback: Callable[[Choice, int], int],
+        sink: ListSink,
+        stop: Callable[[int, Choice], bool] | None = None,
     ) -> None:
         self.prefix = prefix
         self.fallback = fallback
         self.sink = sink
         self.points: list[Point] = []
-        self.stop: Callable[[int, Choice], bool] | None = None  # asked before each pick
+        self.stop = stop  # asked at each point (already recorded): cut the run there?
+        self.footprints: list[frozenset[str]] = []  # of stretch i, once point i+1 is met
+        self._scanned = 0  # the sink's batches already read into a footprint
         self.machine: Machine | None = None
 
     def choose(self, choice: Choice) -> int:
         """Follow the prefix, then the fallback; remember the point."""
-        i = len(self.points)
+        points = self.points
+        i = len(points)
         n = len(choice.options)
         pick = self.prefix[i] if i < len(self.prefix) else self.fallback(choice, i)
-        pick = pick if 0 <= pick < n else 0
-        m = self.machine
-        mark = 0 if m is None else m.events_emitted  # the seq of the next event
-        self.points.append(Point(choice.label, choice.kind, choice.options, pick, mark))
+        if not 0 <= pick < n:
+            pick = 0
+        m = self.machine  # None while the target is built (a fault chosen at power-on)
+        points.append(Point(choice.label, choice.kind, choice.options, pick,
+                            0 if m is None else m.events_emitted))  # fmt: skip
         if self.stop is not None and m is not None:
-            m.flush()  # the events so far reach the sink: the follower reads them
+            m.flush()  # the events so far reach the sink: the stretch before is complete
+            if i:
+                self.close_stretch()
+            else:  # what ran before the first point is no stretch
+                self._scanned = len(self.sink.batches())
             if self.stop(i, choice):
                 m.stop("pruned")
         return pick
+
+    def close_stretch(self) -> None:
+        """The footprint of the stretch that began at the last point, up to now."""
+        batches = self.sink.batches()
+        here = footprint(batches[self._scanned :])
+        self._scanned = len(batches)
+        last = self.points[len(self.footprints)]
+        if last.kind == ORDER:
+            here.add(last.options[last.pick])
+        self.footprints.append(frozenset(here))
 
 
 @dataclass(slots=True)
@@ -92,12 +119,14 @@ class Outcome:
     """The result of one run."""
 
     points: list[Point]
-    events: list[Event]
+    transitions: int  # kernel events
     reason: str
     final_state: str
     failed: tuple[str, ...]
     detail: str = ""
     pruned: bool = False
+    #: the footprint of each stretch from a choice point to the next (reduced runs only)
+    footprints: list[frozenset[str]] = field(default_factory=list)
 
     @property
     def picks(self) -> tuple[int, ...]:
@@ -111,11 +140,7 @@ class Outcome:
 
     def footprint(self, i: int) -> frozenset[str]:
         """What the stretch of the run from choice point ``i`` to the next touched."""
-        start = self.points[i].mark
-        end = self.points[i + 1].mark if i + 1 < len(self.points) else len(self.events)
-        point = self.points[i]
-        keys = {point.options[point.pick]} if point.kind == "order" else set()
-        return frozenset(keys | footprint_of(self.events[start:end]))
+        return self.footprints[i]
 
 
 @dataclass(frozen=True, slots=True)
@@ -141,7 +166,7 @@ class Run:
         return cls(
             tuple(sys.intern(p.label) for p in out.points),
             out.picks,
-            len(out.events),
+            out.transitions,
             out.reason,
             out.final_state,
             out.failed,
@@ -153,16 +178,6 @@ class Run:
     def deviations(self) -> tuple[tuple[int, int], ...]:
         """``(position, option)`` of every choice that is not the default."""
         return tuple((i, pick) for i, pick in enumerate(self.picks) if pick)
-
-
-def footprint_of(events: Sequence[Event]) -> set[str]:
-    """The PUs the events name; ``world`` when a device was used."""
-    out: set[str] = set()
-    for e in events:
-        out.add(e.pu)
-        if type(e) is Svc and e.svc == "io":
-            out.add(WORLD)
-    return out
 
 
 class Samples:
@@ -182,9 +197,10 @@ class Samples:
     def sample(self, topic: str, t_us: int, obj: Any) -> None:
         """One sample of the simulator."""
         if topic in self.topics:
-            if self.machine is not None:
-                self.machine.flush()
-            self.taken.append((len(self.sink.events), topic, t_us, obj))
+            m = self.machine
+            if m is not None:
+                m.flush()  # every event so far is in the sink
+            self.taken.append((0 if m is None else m.events_emitted, topic, t_us, obj))
 
 
 def records(events: Sequence[Event], taken: Sequence[tuple[int, str, int, Any]]) -> list[Any]:
@@ -199,17 +215,33 @@ def records(events: Sequence[Event], taken: Sequence[tuple[int, str, int, Any]])
     return out
 
 
+class Follower(Protocol):
+    """What follows a reduced run (the sleep sets): asked at each choice point."""
+
+    #: the footprint of each stretch so far: run_once gives it the recorder's list
+    footprints: list[frozenset[str]]
+
+    def stop(self, i: int, choice: Choice) -> bool:
+        """Whether to cut the run at point ``i`` (already recorded)."""
+
+
 def run_once(
     target: Target,
     prefix: Sequence[int],
     fallback: Callable[[Choice, int], int],
-    stop: Callable[[int, Choice], bool] | None = None,
-    follower: Any = None,
+    follower: Follower | None = None,
 ) -> Outcome:
-    """Run ``target`` once under a recorder; audit it and sum up its final state."""
+    """Run ``target`` once under a recorder; audit it and sum up its final state.
+
+    With a ``follower`` (asked at each choice point: cut the run there?) the
+    footprint of every stretch is noted too. The run is audited on its records:
+    the event Structs are built once, for the verifier and the properties.
+    """
     sink = ListSink()
-    recorder = Recorder(prefix, fallback, sink)
-    recorder.stop = stop
+    stop = None if follower is None else follower.stop
+    recorder = Recorder(prefix, fallback, sink, stop)
+    if follower is not None:
+        follower.footprints = recorder.footprints
     samples = Samples(target.sim_topics, sink) if target.sim_topics and target.props else None
     if samples is None:
         machine, until_us, max_events = target.build(sink, recorder)
@@ -217,72 +249,33 @@ def run_once(
         machine, until_us, max_events = target.build(sink, recorder, samples)
         samples.machine = machine
     recorder.machine = machine
-    if follower is not None:  # sees the points and events as the run goes
-        follower.out_points = recorder.points
-        follower.sink = sink
-    failed: list[str] = []
-    detail = ""
+    points = recorder.points
     try:
         reason = machine.run(until_us, max_events=max_events)
     except Exception as exc:  # a kernel bug under some schedule: the finding itself
-        return Outcome(recorder.points, sink.events, "crash", "crash", ("kernel-error",), repr(exc))
+        n = machine.events_emitted
+        return Outcome(points, n, "crash", "crash", ("kernel-error",), repr(exc))
+    n = machine.events_emitted
     if reason == "pruned":
-        return Outcome(recorder.points, sink.events, reason, "", (), pruned=True)
-    report = verify(sink.events)
-    failed.extend(report.failed)
+        return Outcome(points, n, reason, "", (), pruned=True)
+    if stop is not None and points:
+        recorder.close_stretch()  # the last stretch: from the last point to the end
+    batches = sink.batches()
+    state, faults = final_state(machine, batches, INJECTED)
+    events = sink.events  # the Structs, for the audits (the batches are spent)
+    report = verify(events)
+    failed = list(report.failed)
     if target.props:
         from yamabico.props import check
 
-        machine.flush()
-        held = check(sink.events if samples is None else records(sink.events, samples.taken),
+        held = check(events if samples is None else records(events, samples.taken),
                      target.props)  # fmt: skip
         failed.extend(f"property:{name}" for name in held.failed)
-    faults = [e for e in sink.events if type(e) is Fault and INJECTED not in e.error]
+    detail = ""
     if faults:
         failed.append("fault")
-        detail = f"{faults[0].pu}/{faults[0].pid}: {faults[0].error}"
+        pu, pid, error = faults[0]
+        detail = f"{pu}/{pid}: {error}"
     elif report.failed:
         detail = ", ".join(report.failed)
-    return Outcome(
-        recorder.points,
-        sink.events,
-        reason,
-        final_state(machine, sink.events),
-        tuple(failed),
-        detail,
-    )
-
-
-def final_state(machine: Machine, events: Sequence[Event]) -> str:
-    """A digest of the end of a run that equivalent schedules share.
-
-    Message and buffer ids and ``seq`` depend on the interleaving, so they are left
-    out: each process's state, whether it faulted, its queue and the messages it
-    received and sent (sender or receiver and data, in its own order), each PU's
-    pool use and how the run ended.
-    """
-    sends: dict[int, MsgSend] = {}
-    received: dict[str, list[object]] = {}
-    sent: dict[str, list[object]] = {}
-    end = ""
-    for e in events:
-        t = type(e)
-        if t is MsgSend:
-            assert isinstance(e, MsgSend)
-            sends[e.msg] = e
-            sent.setdefault(f"{e.src_pu}/{e.src_pid}", []).append([e.dst_pu, e.dst_pid, e.data])
-        elif t is MsgReceive:
-            assert isinstance(e, MsgReceive)
-            s = sends[e.msg]
-            received.setdefault(f"{e.pu}/{e.pid}", []).append([s.src_pu, s.src_pid, s.data])
-        elif t is RunEnd:
-            assert isinstance(e, RunEnd)
-            end = e.reason
-    procs = {}
-    for name, pu in machine.pus.items():
-        for pid, proc in pu.procs.items():
-            queue = [[q[1][0], q[1][1], q[2].hex()] for q in proc.queue]
-            procs[f"{name}/{pid}"] = [proc.state, proc.faulted, queue]
-    pools = {name: pu.pool.used for name, pu in machine.pus.items()}
-    blob = json.dumps([procs, pools, received, sent, end], sort_keys=True)
-    return hashlib.sha256(blob.encode()).hexdigest()[:16]
+    return Outcome(points, n, reason, state, tuple(failed), detail, footprints=recorder.footprints)

@@ -21,9 +21,8 @@ import random
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
 
-from yamabico.explore.run import Outcome, Run, Target, footprint_of, run_once
+from yamabico.explore.run import Outcome, Run, Target, run_once
 from yamabico.kernel import Choice
 from yamabico.kernel.choice import FAULT, ORDER
 
@@ -65,23 +64,18 @@ def _default(choice: Choice, i: int) -> int:
 class Sleeper:
     """Follows one run and keeps its sleep set up to date at every choice point."""
 
-    def __init__(self, node: Node, reduce: bool) -> None:
+    def __init__(self, node: Node) -> None:
         self.start = len(node.prefix)
         self.sleeping = dict(node.sleep)
         self.at: dict[int, dict[str, frozenset[str]]] = {}  # point -> sleep set there
-        self.reduce = reduce
-        self.out_points: list[Any] = []
-        self.sink: Any = None  # the run's ListSink (its events so far)
+        self.footprints: list[frozenset[str]] = []  # the run's, stretch by stretch (run_once)
 
     def stop(self, i: int, choice: Choice) -> bool:
         """Called by the recorder at point ``i`` (already recorded): cut it or go on."""
-        if not self.reduce or i < self.start - 1:
+        if i < self.start - 1:
             return False
         if i >= self.start and i >= 1:  # wake what the stretch since point i-1 touched
-            prev = self.out_points[i - 1]
-            here = footprint_of(self.sink.events[prev.mark : self.out_points[i].mark])
-            if prev.kind == ORDER:
-                here.add(prev.options[prev.pick])
+            here = self.footprints[i - 1]
             self.sleeping = {k: f for k, f in self.sleeping.items() if not f & here}
         self.at[i] = dict(self.sleeping)
         return i >= self.start and choice.kind == ORDER and choice.options[0] in self.sleeping
@@ -107,13 +101,18 @@ def expand(
     target: Target, node: Node, max_deviations: int | None, reduce: bool
 ) -> tuple[Run, list[Node]]:
     """Run ``node`` and give its children, in the order they are explored."""
-    sleeper = Sleeper(node, reduce)
-    out = run_once(target, node.prefix, _default, sleeper.stop, sleeper)
+    if reduce:
+        sleeper = Sleeper(node)
+        out = run_once(target, node.prefix, _default, sleeper)
+        at = sleeper.at
+    else:
+        out = run_once(target, node.prefix, _default)
+        at = {}
     if max_deviations is not None and node.deviations >= max_deviations:
         return Run.of(out), []
     children: list[Node] = []
     for i in range(len(node.prefix), len(out.points)):
-        children.extend(branches(out, i, sleeper.at.get(i, {}), reduce))
+        children.extend(branches(out, i, at.get(i, {}), reduce))
     return Run.of(out), children
 
 
