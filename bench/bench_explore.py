@@ -7,9 +7,18 @@ built-in ``relay`` scenario and on a generated 3-PU machine (each process sends 
 the two others and waits for two messages, ``ROUNDS`` times: ties on every PU).
 The anchor is SPIN (Debian's ``spin``) on an equivalent Promela model of that
 3-PU machine, with its commands printed: its transitions per second from ``pan``'s
-own report (its model run for more rounds, ``--spin-rounds``, so that pan runs long
-enough to time; its rate per transition hardly depends on them).
-Goal: yamabico >= 10 % of SPIN's transitions per second.
+own report (its model run for more rounds, ``--spin-rounds``, default 200, so that
+pan's search runs ~0.3 s and is long enough to time: at 40 rounds it took 0.07 s, of
+which its start and its 128 MB hash table's page faults were a large share; the
+rounds are a ``byte`` in Promela, so at most 255).
+Goal: yamabico >= 10 % of SPIN's transitions per second. The two are measured in
+turn, yamabico, SPIN, yamabico, SPIN, and each pair's ratio printed: of yamabico's
+events per CPU second to pan's transitions per second of its own search (pan's
+"elapsed time"), and beside it to pan's transitions per CPU second of its whole
+process (``RUSAGE_CHILDREN``: its start and the hash table's allocation included). The
+machine's speed for Python is printed first and last (the CPU time of
+``sum(range(10**8))``, about 1.3 s on an unshared modern core): pan's C loop is not
+slowed as the interpreter is when the machine is shared.
 
 Workers: the same dfs (the 3-PU machine, every schedule within ``--workers-k``
 deviations) on 1 and on 2 worker processes (``--workers``), CPU time (this process
@@ -19,7 +28,7 @@ second core was free: a control (the same pure-Python loop on 1 and on 2
 processes) is printed beside it, so the speed-up can be read against what the
 machine gave at that moment.
 
-    python bench/bench_explore.py [--rounds R] [--max-runs N] [--workers-k K]
+    python bench/bench_explore.py [--rounds R] [--max-runs N] [--workers-k K] [--no-workers]
 """
 
 from __future__ import annotations
@@ -140,8 +149,16 @@ def control(n: int = 10_000_000) -> tuple[float, float]:
     return one, time.perf_counter() - w0
 
 
-def spin(rounds: int) -> tuple[float, float, str] | None:
-    """SPIN's (transitions/s, states/s, commands) on the Promela model, or None."""
+def calibration() -> float:
+    """CPU s of ``sum(range(10**8))``: the brief's measure of this machine's Python."""
+    c0 = time.process_time()
+    sum(range(10**8))
+    return time.process_time() - c0
+
+
+def spin(rounds: int) -> tuple[float, float, float, str] | None:
+    """SPIN's (transitions per CPU s, per elapsed s, states per elapsed s, commands)
+    on the Promela model, or None when spin or gcc is missing."""
     if shutil.which("spin") is None or shutil.which("gcc") is None:
         return None
     with tempfile.TemporaryDirectory() as tmp:
@@ -153,8 +170,11 @@ def spin(rounds: int) -> tuple[float, float, str] | None:
             ["./pan", "-m1000000"],
         ]
         out = ""
+        cpu = 0.0
         for cmd in commands:
+            k0 = _children_cpu()
             done = subprocess.run(cmd, cwd=tmp, capture_output=True, text=True, check=True)
+            cpu = _children_cpu() - k0  # the last command's: pan's
             out = done.stdout
         m_tr = re.search(r"([\d.e+]+) transitions", out)
         m_st = re.search(r"([\d.e+]+) states, stored", out)
@@ -163,7 +183,21 @@ def spin(rounds: int) -> tuple[float, float, str] | None:
             return None
         secs = max(float(m_t.group(1)), 1e-3)
         shown = " && ".join(" ".join(c) for c in commands)
-        return float(m_tr.group(1)) / secs, float(m_st.group(1)) / secs, shown
+        transitions = float(m_tr.group(1))
+        return transitions / max(cpu, 1e-3), transitions / secs, float(m_st.group(1)) / secs, shown
+
+
+def explore_rows(rows: list[tuple[str, Target, Limits]]) -> float:
+    """Measure and print each row; the last row's kernel events per CPU s."""
+    print(f"{'target':22} {'runs':>6} {'schedules':>9} {'events':>10} "
+          f"{'events/s cpu':>13} {'events/s wall':>13} {'sched/s cpu':>11}")  # fmt: skip
+    rate = 0.0
+    for name, target, lim in rows:
+        runs, scheds, events, cpu, wall = measure(target, lim)
+        rate = events / cpu
+        print(f"{name:22} {runs:6} {scheds:9} {events:10,} {rate:13,.0f} "
+              f"{events / wall:13,.0f} {scheds / cpu:11,.1f}")  # fmt: skip
+    return rate
 
 
 def main() -> None:
@@ -171,31 +205,50 @@ def main() -> None:
     ap.add_argument("--rounds", type=int, default=3, help="rounds of the 3-PU machine")
     ap.add_argument("--max-runs", type=int, default=400, help="runs per exploration")
     ap.add_argument("--workers-k", type=int, default=2, help="deviations of the workers' dfs")
-    ap.add_argument(
-        "--spin-rounds", type=int, default=40, help="rounds of SPIN's model (>= 0.2 s of pan)"
-    )
+    ap.add_argument("--no-workers", action="store_true", help="skip the workers' comparison")
+    ap.add_argument("--spin-rounds", type=int, default=200, help="rounds of SPIN's model (1..255)")
     args = ap.parse_args()
+    if not 1 <= args.spin_rounds <= 255:
+        ap.error("--spin-rounds must be 1..255 (a byte in the Promela model)")
+    print(f"calibration: sum(range(10**8)) took {calibration():.2f} s of CPU "
+          "(about 1.3 s on an unshared modern core)")  # fmt: skip
     limits = Limits(max_deviations=None, max_runs=args.max_runs, keep_going=True)
     rows = [
         ("relay (10 s)", scenario_target(load("relay"), 0), Limits(2, args.max_runs, None, True)),
         (f"3-PU, {args.rounds} rounds", three_pu(args.rounds), limits),
     ]
-    print(f"{'target':22} {'runs':>6} {'schedules':>9} {'events':>10} "
-          f"{'events/s cpu':>13} {'events/s wall':>13} {'sched/s cpu':>11}")  # fmt: skip
-    ours = ours_wall = 0.0
-    for name, target, lim in rows:
-        runs, scheds, events, cpu, wall = measure(target, lim)
-        rate = events / cpu
-        ours, ours_wall = rate, events / wall
-        print(f"{name:22} {runs:6} {scheds:9} {events:10,} {rate:13,.0f} "
-              f"{events / wall:13,.0f} {scheds / cpu:11,.1f}")  # fmt: skip
-    workers_lim = Limits(max_deviations=args.workers_k, keep_going=True)
-    print(f"\nworkers: dfs of the 3-PU machine, {args.rounds} rounds, K = {args.workers_k}")
+    ratios: list[tuple[float, float]] = []
+    for turn in (1, 2):  # yamabico, SPIN, yamabico, SPIN
+        print(f"\nturn {turn}: yamabico")
+        ours = explore_rows(rows)
+        got = spin(args.spin_rounds)
+        if got is None:
+            print("SPIN: not installed (apt-get install -y spin gcc); no ratio")
+            continue
+        tr_cpu, tr_s, st_s, shown = got
+        print(f"turn {turn}: SPIN: {shown}")
+        print(f"SPIN: {tr_cpu:,.0f} transitions per CPU s, {tr_s:,.0f} per elapsed s "
+              f"(pan's own), {st_s:,.0f} states per elapsed s")  # fmt: skip
+        ratios.append((ours / tr_s, ours / tr_cpu))
+    for turn, (by_elapsed, by_cpu) in enumerate(ratios, 1):
+        print(f"ratio, turn {turn}: yamabico 3-PU events per CPU s / SPIN transitions per s of "
+              f"its search = {by_elapsed:.3f} (per CPU s of pan's process: {by_cpu:.3f}) "
+              "(goal >= 0.10)")  # fmt: skip
+    if not args.no_workers:
+        workers(args.rounds, args.workers_k)
+    print(f"calibration: sum(range(10**8)) took {calibration():.2f} s of CPU")
+
+
+def workers(rounds: int, k: int) -> None:
+    """The dfs of the 3-PU machine on 1 and on 2 workers, and the control beside it."""
+    workers_lim = Limits(max_deviations=k, keep_going=True)
+    print(f"\nworkers: dfs of the 3-PU machine, {rounds} rounds, K = {k}")
     print(f"{'workers':>7} {'runs':>6} {'schedules':>9} {'CPU s':>7} {'wall s':>7} "
           f"{'sched/s cpu':>11} {'sched/s wall':>12}")  # fmt: skip
     base: tuple[float, float] | None = None
+    cpu = wall = 0.0
     for n in (1, 2):
-        runs, scheds, cpu, wall = on_workers(three_pu(args.rounds), workers_lim, n)
+        runs, scheds, cpu, wall = on_workers(three_pu(rounds), workers_lim, n)
         base = base or (cpu, wall)
         print(f"{n:7} {runs:6} {scheds:9} {cpu:7.2f} {wall:7.2f} {scheds / cpu:11,.1f} "
               f"{scheds / wall:12,.1f}")  # fmt: skip
@@ -203,15 +256,6 @@ def main() -> None:
     print(f"2 workers / 1: wall speed-up {base[1] / wall:.2f}x, CPU spent {cpu / base[0]:.2f}x")
     one, two = control()
     print(f"control (two pure-Python loops, 1 process vs 2): wall speed-up {one / two:.2f}x")
-    got = spin(args.spin_rounds)
-    if got is None:
-        print("SPIN: not installed (apt-get install -y spin gcc); no ratio")
-        return
-    tr_s, st_s, shown = got
-    print(f"SPIN: {shown}")
-    print(f"SPIN: {tr_s:,.0f} transitions/s, {st_s:,.0f} states/s (pan's own elapsed time)")
-    print(f"ratio: yamabico 3-PU events/s / SPIN transitions/s = {ours / tr_s:.3f} (CPU), "
-          f"{ours_wall / tr_s:.3f} (wall; pan reports wall time) (goal >= 0.10)")  # fmt: skip
 
 
 if __name__ == "__main__":
