@@ -21,7 +21,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
-from yamabico.explore.trail import final_state, footprint
+from yamabico.explore.trail import final_state, footprints
 from yamabico.kernel import Choice, Machine
 from yamabico.kernel.choice import ORDER
 from yamabico.trace.events import Event
@@ -57,13 +57,24 @@ class Point:
     mark: int  # events emitted before it
 
 
+class Follower(Protocol):
+    """What follows a reduced run (the sleep sets), asked at the choice points."""
+
+    def live(self, i: int) -> bool:
+        """Whether :meth:`stop` must be asked at point ``i`` (it needs the stretches
+        up to point ``i``); when not, the run goes on and ``stop`` would say no."""
+
+    def stop(self, i: int, choice: Choice, footprints: dict[int, frozenset[str]]) -> bool:
+        """Whether to cut the run at point ``i`` (already recorded)."""
+
+
 class Recorder:
     """A chooser that follows ``prefix``, then ``fallback``, and records every point.
 
-    With ``stop`` (a reduced search), the recorder also notes the footprint of each
-    stretch of the run, from one choice point to the next, read off the records
-    (``trail.footprint``): the machine is flushed at every point, so the batches the
-    sink got since the previous point are exactly that stretch's events.
+    With a ``follower`` (a reduced search), the recorder also notes the footprint of
+    each stretch of the run, from one choice point to the next, read off the records
+    (``trail.footprints``): at a point where the follower is live, the machine is
+    flushed and the stretches so far are read; the rest when the run ends.
     """
 
     def __init__(
@@ -71,15 +82,15 @@ class Recorder:
         prefix: Sequence[int],
         fallback: Callable[[Choice, int], int],
         sink: ListSink,
-        stop: Callable[[int, Choice], bool] | None = None,
+        follower: Follower | None = None,
     ) -> None:
         self.prefix = prefix
         self.fallback = fallback
         self.sink = sink
         self.points: list[Point] = []
-        self.stop = stop  # asked at each point (already recorded): cut the run there?
-        self.footprints: list[frozenset[str]] = []  # of stretch i, once point i+1 is met
-        self._scanned = 0  # the sink's batches already read into a footprint
+        self.follower = follower
+        self.footprints: dict[int, frozenset[str]] = {}  # stretch i: from point i to i+1
+        self._scanned = 0  # the sink's batches already read into footprints
         self.machine: Machine | None = None
 
     def choose(self, choice: Choice) -> int:
@@ -93,25 +104,29 @@ class Recorder:
         m = self.machine  # None while the target is built (a fault chosen at power-on)
         points.append(Point(choice.label, choice.kind, choice.options, pick,
                             0 if m is None else m.events_emitted))  # fmt: skip
-        if self.stop is not None and m is not None:
+        follower = self.follower
+        if follower is not None and m is not None and follower.live(i):
             m.flush()  # the events so far reach the sink: the stretch before is complete
-            if i:
-                self.close_stretch()
-            else:  # what ran before the first point is no stretch
-                self._scanned = len(self.sink.batches())
-            if self.stop(i, choice):
+            self.read_stretches(i)
+            if follower.stop(i, choice, self.footprints):
                 m.stop("pruned")
         return pick
 
-    def close_stretch(self) -> None:
-        """The footprint of the stretch that began at the last point, up to now."""
+    def read_stretches(self, upto: int) -> None:
+        """The footprints of the stretches not read yet before point ``upto`` (every
+        event the sink holds belongs to them)."""
+        first = len(self.footprints)
+        if first >= upto:
+            return
         batches = self.sink.batches()
-        here = footprint(batches[self._scanned :])
+        marks = [p.mark for p in self.points[first:upto]]
+        got = footprints(batches, self._scanned, marks)
         self._scanned = len(batches)
-        last = self.points[len(self.footprints)]
-        if last.kind == ORDER:
-            here.add(last.options[last.pick])
-        self.footprints.append(frozenset(here))
+        for k, here in enumerate(got, first):
+            point = self.points[k]
+            if point.kind == ORDER:
+                here.add(point.options[point.pick])
+            self.footprints[k] = frozenset(here)
 
 
 @dataclass(slots=True)
@@ -126,7 +141,7 @@ class Outcome:
     detail: str = ""
     pruned: bool = False
     #: the footprint of each stretch from a choice point to the next (reduced runs only)
-    footprints: list[frozenset[str]] = field(default_factory=list)
+    footprints: dict[int, frozenset[str]] = field(default_factory=dict)
 
     @property
     def picks(self) -> tuple[int, ...]:
@@ -215,16 +230,6 @@ def records(events: Sequence[Event], taken: Sequence[tuple[int, str, int, Any]])
     return out
 
 
-class Follower(Protocol):
-    """What follows a reduced run (the sleep sets): asked at each choice point."""
-
-    #: the footprint of each stretch so far: run_once gives it the recorder's list
-    footprints: list[frozenset[str]]
-
-    def stop(self, i: int, choice: Choice) -> bool:
-        """Whether to cut the run at point ``i`` (already recorded)."""
-
-
 def run_once(
     target: Target,
     prefix: Sequence[int],
@@ -238,10 +243,7 @@ def run_once(
     the event Structs are built once, for the verifier and the properties.
     """
     sink = ListSink()
-    stop = None if follower is None else follower.stop
-    recorder = Recorder(prefix, fallback, sink, stop)
-    if follower is not None:
-        follower.footprints = recorder.footprints
+    recorder = Recorder(prefix, fallback, sink, follower)
     samples = Samples(target.sim_topics, sink) if target.sim_topics and target.props else None
     if samples is None:
         machine, until_us, max_events = target.build(sink, recorder)
@@ -258,8 +260,8 @@ def run_once(
     n = machine.events_emitted
     if reason == "pruned":
         return Outcome(points, n, reason, "", (), pruned=True)
-    if stop is not None and points:
-        recorder.close_stretch()  # the last stretch: from the last point to the end
+    if follower is not None:
+        recorder.read_stretches(len(points))  # the rest, the last up to the end
     batches = sink.batches()
     state, faults = final_state(machine, batches, INJECTED)
     events = sink.events  # the Structs, for the audits (the batches are spent)

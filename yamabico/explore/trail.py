@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import hashlib
 import json
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
 from typing import Any, Final
 
 from yamabico.kernel import Machine
@@ -26,20 +26,37 @@ from yamabico.trace.records import R_FAULT, R_MSG_RECEIVE, R_MSG_SEND, R_RUN_END
 Batch = tuple[int, list[Any]]
 
 _PU: Final = 2  # offset of every record's pu
+_END: Final = 1 << 62  # a seq after every event
 
 
-def footprint(batches: Iterable[Batch]) -> set[str]:
-    """The PUs the batches' events name; ``world`` when a device was used (an ``io``)."""
-    out: set[str] = set()
-    add = out.add
+def footprints(batches: Sequence[Batch], first: int, marks: Sequence[int]) -> list[set[str]]:
+    """The footprint of each stretch of events, read off ``batches[first:]``.
+
+    Stretch ``k`` holds the events from ``seq`` ``marks[k]`` to ``marks[k + 1]``, the
+    last one every event after it; earlier events are skipped. A footprint is the
+    PUs the events name, and ``world`` when a device was used (an ``io`` SVC).
+    """
+    out: list[set[str]] = [set() for _ in marks]
+    if not marks:
+        return out
     width = WIDTH
-    for _seq, r in batches:
+    k, last = 0, len(marks) - 1
+    here = out[0]
+    nxt = marks[1] if last else _END
+    begin = marks[0]
+    for seq, r in batches[first:]:
         i, end = 0, len(r)
         while i < end:
             code = r[i]
-            add(r[i + _PU])
-            if code == R_SVC and r[i + 4] == "io":
-                add(WORLD)
+            if seq >= begin:
+                while seq >= nxt:
+                    k += 1
+                    here = out[k]
+                    nxt = marks[k + 1] if k < last else _END
+                here.add(r[i + _PU])
+                if code == R_SVC and r[i + 4] == "io":
+                    here.add(WORLD)
+            seq += 1
             i += width[code]
     return out
 

@@ -62,23 +62,29 @@ def _default(choice: Choice, i: int) -> int:
 
 
 class Sleeper:
-    """Follows one run and keeps its sleep set up to date at every choice point."""
+    """Follows one run and keeps its sleep set up to date at every choice point.
+
+    Nothing sleeps before the node's own points, nor once every sleeper woke (a run
+    puts no one to sleep): there the recorder need not ask (:meth:`live`), and the
+    sleep set is empty wherever it was not noted.
+    """
 
     def __init__(self, node: Node) -> None:
         self.start = len(node.prefix)
         self.sleeping = dict(node.sleep)
         self.at: dict[int, dict[str, frozenset[str]]] = {}  # point -> sleep set there
-        self.footprints: list[frozenset[str]] = []  # the run's, stretch by stretch (run_once)
 
-    def stop(self, i: int, choice: Choice) -> bool:
+    def live(self, i: int) -> bool:
+        """Whether someone may still sleep at point ``i``."""
+        return i >= self.start and bool(self.sleeping)
+
+    def stop(self, i: int, choice: Choice, footprints: dict[int, frozenset[str]]) -> bool:
         """Called by the recorder at point ``i`` (already recorded): cut it or go on."""
-        if i < self.start - 1:
-            return False
-        if i >= self.start and i >= 1:  # wake what the stretch since point i-1 touched
-            here = self.footprints[i - 1]
+        if i >= 1:  # wake what the stretch since point i-1 touched
+            here = footprints[i - 1]
             self.sleeping = {k: f for k, f in self.sleeping.items() if not f & here}
         self.at[i] = dict(self.sleeping)
-        return i >= self.start and choice.kind == ORDER and choice.options[0] in self.sleeping
+        return choice.kind == ORDER and choice.options[0] in self.sleeping
 
 
 def branches(out: Outcome, i: int, sleeping: dict[str, frozenset[str]], reduce: bool) -> list[Node]:
