@@ -46,6 +46,7 @@ from collections.abc import Generator
 from pathlib import Path
 from typing import Any
 
+import yamabico
 from yamabico.explore import Limits, Target, dfs
 from yamabico.explore.scenario import scenario_target
 from yamabico.fleet import open_engine
@@ -206,6 +207,11 @@ def main() -> None:
     ap.add_argument("--max-runs", type=int, default=400, help="runs per exploration")
     ap.add_argument("--workers-k", type=int, default=2, help="deviations of the workers' dfs")
     ap.add_argument("--no-workers", action="store_true", help="skip the workers' comparison")
+    ap.add_argument(
+        "--rows-only",
+        action="store_true",
+        help="only the two rows, twice (to compare two trees: PYTHONPATH=TREE before one)",
+    )
     ap.add_argument("--spin-rounds", type=int, default=200, help="rounds of SPIN's model (1..255)")
     args = ap.parse_args()
     if not 1 <= args.spin_rounds <= 255:
@@ -217,6 +223,11 @@ def main() -> None:
         ("relay (10 s)", scenario_target(load("relay"), 0), Limits(2, args.max_runs, None, True)),
         (f"3-PU, {args.rounds} rounds", three_pu(args.rounds), limits),
     ]
+    if args.rows_only:
+        print(f"yamabico from {Path(yamabico.__file__).parent}")
+        for _ in (1, 2):
+            explore_rows(rows)
+        return
     ratios: list[tuple[float, float]] = []
     for turn in (1, 2):  # yamabico, SPIN, yamabico, SPIN
         print(f"\nturn {turn}: yamabico")
