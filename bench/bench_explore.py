@@ -188,17 +188,17 @@ def spin(rounds: int) -> tuple[float, float, float, str] | None:
         return transitions / max(cpu, 1e-3), transitions / secs, float(m_st.group(1)) / secs, shown
 
 
-def explore_rows(rows: list[tuple[str, Target, Limits]]) -> float:
-    """Measure and print each row; the last row's kernel events per CPU s."""
+def explore_rows(rows: list[tuple[str, Target, Limits]]) -> list[float]:
+    """Measure and print each row; each row's kernel events per CPU s."""
     print(f"{'target':22} {'runs':>6} {'schedules':>9} {'events':>10} "
           f"{'events/s cpu':>13} {'events/s wall':>13} {'sched/s cpu':>11}")  # fmt: skip
-    rate = 0.0
+    rates = []
     for name, target, lim in rows:
         runs, scheds, events, cpu, wall = measure(target, lim)
-        rate = events / cpu
-        print(f"{name:22} {runs:6} {scheds:9} {events:10,} {rate:13,.0f} "
+        rates.append(events / cpu)
+        print(f"{name:22} {runs:6} {scheds:9} {events:10,} {events / cpu:13,.0f} "
               f"{events / wall:13,.0f} {scheds / cpu:11,.1f}")  # fmt: skip
-    return rate
+    return rates
 
 
 def main() -> None:
@@ -210,7 +210,7 @@ def main() -> None:
     ap.add_argument(
         "--rows-only",
         action="store_true",
-        help="only the two rows, twice (to compare two trees: PYTHONPATH=TREE before one)",
+        help="only the rows, twice (to compare two trees: PYTHONPATH=TREE before one)",
     )
     ap.add_argument("--spin-rounds", type=int, default=200, help="rounds of SPIN's model (1..255)")
     args = ap.parse_args()
@@ -222,16 +222,21 @@ def main() -> None:
     rows = [
         ("relay (10 s)", scenario_target(load("relay"), 0), Limits(2, args.max_runs, None, True)),
         (f"3-PU, {args.rounds} rounds", three_pu(args.rounds), limits),
+        (
+            f"3-PU, K = {args.workers_k}",
+            three_pu(args.rounds),
+            Limits(args.workers_k, None, None, True),
+        ),
     ]
     if args.rows_only:
         print(f"yamabico from {Path(yamabico.__file__).parent}")
         for _ in (1, 2):
             explore_rows(rows)
         return
-    ratios: list[tuple[float, float]] = []
+    ratios: list[tuple[float, float, float, float]] = []
     for turn in (1, 2):  # yamabico, SPIN, yamabico, SPIN
         print(f"\nturn {turn}: yamabico")
-        ours = explore_rows(rows)
+        _, free, bounded = explore_rows(rows)
         got = spin(args.spin_rounds)
         if got is None:
             print("SPIN: not installed (apt-get install -y spin gcc); no ratio")
@@ -240,11 +245,11 @@ def main() -> None:
         print(f"turn {turn}: SPIN: {shown}")
         print(f"SPIN: {tr_cpu:,.0f} transitions per CPU s, {tr_s:,.0f} per elapsed s "
               f"(pan's own), {st_s:,.0f} states per elapsed s")  # fmt: skip
-        ratios.append((ours / tr_s, ours / tr_cpu))
-    for turn, (by_elapsed, by_cpu) in enumerate(ratios, 1):
+        ratios.append((free / tr_s, free / tr_cpu, bounded / tr_s, bounded / tr_cpu))
+    for turn, (free_s, free_cpu, bounded_s, bounded_cpu) in enumerate(ratios, 1):
         print(f"ratio, turn {turn}: yamabico 3-PU events per CPU s / SPIN transitions per s of "
-              f"its search = {by_elapsed:.3f} (per CPU s of pan's process: {by_cpu:.3f}) "
-              "(goal >= 0.10)")  # fmt: skip
+              f"its search = {free_s:.3f} no bound, {bounded_s:.3f} within K (per CPU s of "
+              f"pan's process: {free_cpu:.3f}, {bounded_cpu:.3f}) (goal >= 0.10)")  # fmt: skip
     if not args.no_workers:
         workers(args.rounds, args.workers_k)
     print(f"calibration: sum(range(10**8)) took {calibration():.2f} s of CPU")
