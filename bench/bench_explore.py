@@ -219,7 +219,6 @@ def main() -> None:
     print(f"calibration: sum(range(10**8)) took {calibration():.2f} s of CPU "
           "(about 1.3 s on an unshared modern core)")  # fmt: skip
     limits = Limits(max_deviations=None, max_runs=args.max_runs, keep_going=True)
-    k = args.workers_k
     rows = [
         ("relay (10 s)", scenario_target(load("relay"), 0), Limits(2, args.max_runs, None, True)),
         (f"3-PU, {args.rounds} rounds", three_pu(args.rounds), limits),
