@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import random
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 from yamabico.explore.run import Outcome, Run, Target, run_once
@@ -87,10 +87,17 @@ class Sleeper:
         return choice.kind == ORDER and choice.options[0] in self.sleeping
 
 
-def branches(out: Outcome, i: int, sleeping: dict[str, frozenset[str]], reduce: bool) -> list[Node]:
-    """The alternatives at point ``i`` of a run that took option 0 there."""
+def branches(
+    out: Outcome,
+    i: int,
+    sleeping: dict[str, frozenset[str]],
+    reduce: bool,
+    picks: Sequence[int] | None = None,
+) -> list[Node]:
+    """The alternatives at point ``i`` of a run that took option 0 there (``picks``:
+    the run's, if the caller has them)."""
     point = out.points[i]
-    base = [p.pick for p in out.points[:i]]
+    base = list((out.picks if picks is None else picks)[:i])
     if point.kind != ORDER or not reduce:
         return [Node([*base, j], dict(sleeping)) for j in range(1, len(point.options))]
     done = dict(sleeping)
@@ -117,8 +124,9 @@ def expand(
     if max_deviations is not None and node.deviations >= max_deviations:
         return Run.of(out), []
     children: list[Node] = []
+    picks = out.picks
     for i in range(len(node.prefix), len(out.points)):
-        children.extend(branches(out, i, at.get(i, {}), reduce))
+        children.extend(branches(out, i, at.get(i, {}), reduce, picks))
     return Run.of(out), children
 
 
