@@ -125,7 +125,9 @@ class _Comparer:
             self.divergence = Divergence(extra.seq, extra, None, "the re-run ended here")
 
 
-def fuzz_schedule(text: str, source: str = "the fuzz scenario") -> tuple[tuple[int, int], ...] | None:
+def fuzz_schedule(
+    text: str, source: str = "the fuzz scenario"
+) -> tuple[tuple[int, int], ...] | None:
     """The ``[explore] schedule`` of a fuzz-form text (checked as the simulator checks
     it: positions increasing, options 1..255), or None when it has no ``[explore]``."""
     raw = tomllib.loads(text).get("explore")  # parse_scenario has read it already
