@@ -35,7 +35,7 @@ def _run(scenario: FuzzScenario) -> tuple[Machine, list[tuple[int, list[object]]
     m.run(20_000, max_events=5_000)
     batches = list(sink.batches())
     events = [e for seq, records in batches for e in to_events(seq, records)]
-    return m, batches, events  # type: ignore[return-value]
+    return m, batches, events
 
 
 def _footprint_of(events: Sequence[Event]) -> set[str]:
@@ -77,12 +77,9 @@ def test_footprints_of_any_stretches_are_the_events(
     marks = sorted(data.draw(st.sets(st.integers(0, n - 1), max_size=8)))
     first = data.draw(st.integers(0, len(batches)))
     skipped = sum(len(to_events(0, r)) for _, r in batches[:first])  # events before batch first
-    got = footprints(batches, first, marks)  # type: ignore[arg-type]
+    got = footprints(batches, first, marks)
     bounds = [*marks, n]
-    want = [
-        _footprint_of(events[max(a, skipped) : max(b, skipped)])
-        for a, b in pairwise(bounds)
-    ]
+    want = [_footprint_of(events[max(a, skipped) : max(b, skipped)]) for a, b in pairwise(bounds)]
     assert got == want
 
 
@@ -90,7 +87,7 @@ def test_footprints_of_any_stretches_are_the_events(
 @given(machines(SMALL))
 def test_the_final_state_and_findings_are_the_events(scenario: FuzzScenario) -> None:
     machine, batches, events = _run(scenario)
-    state, faults = final_state(machine, batches, "injected fault")  # type: ignore[arg-type]
+    state, faults = final_state(machine, batches, "injected fault")
     assert state == _final_state_of(machine, events)
     assert faults == [(e.pu, e.pid, e.error) for e in events if isinstance(e, Fault)]
 
@@ -98,6 +95,6 @@ def test_the_final_state_and_findings_are_the_events(scenario: FuzzScenario) -> 
 def test_a_finding_is_told_from_an_injected_fault() -> None:
     m = Machine(sink=None, trace=False)  # only its PUs are read: none here
     batches = [(0, [13, 5, "a", 1, "injected fault: halt", 13, 6, "b", 2, "ValueError: x"])]
-    state, faults = final_state(m, batches, "injected fault")  # type: ignore[arg-type]
+    state, faults = final_state(m, batches, "injected fault")
     assert faults == [("b", 2, "ValueError: x")]
     assert len(state) == 16
