@@ -21,12 +21,13 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
+from yamabico.explore.audit import Snapshot, audit, events_from
 from yamabico.explore.trail import final_state, footprints
 from yamabico.kernel import Choice, Machine
 from yamabico.kernel.choice import ORDER
 from yamabico.trace.events import Event
 from yamabico.trace.sink import ListSink
-from yamabico.verify import verify
+from yamabico.verify import Checker
 
 #: How the error of a fault that the scenario itself injected starts (not a finding).
 INJECTED = "injected fault"  # yamabico.sim.faults.INJECTED_PREFIX, without importing sim
@@ -142,6 +143,8 @@ class Outcome:
     pruned: bool = False
     #: the footprint of each stretch from a choice point to the next (reduced runs only)
     footprints: dict[int, frozenset[str]] = field(default_factory=dict)
+    #: the verifier's state at the marks the caller asked for (run_once's copies_at)
+    copies: dict[int, Checker] = field(default_factory=dict)
 
     @property
     def picks(self) -> tuple[int, ...]:
@@ -235,12 +238,19 @@ def run_once(
     prefix: Sequence[int],
     fallback: Callable[[Choice, int], int],
     follower: Follower | None = None,
+    *,
+    start: Snapshot | None = None,
+    copies_at: Callable[[Outcome], Sequence[int]] | None = None,
 ) -> Outcome:
     """Run ``target`` once under a recorder; audit it and sum up its final state.
 
     With a ``follower`` (asked at each choice point: cut the run there?) the
     footprint of every stretch is noted too. The run is audited on its records:
-    the event Structs are built once, for the verifier and the properties.
+    the event Structs are built once, for the verifier and the properties. With
+    ``start`` (the parent's verifier state at this run's branch point) only the
+    events from there are audited; ``copies_at`` (asked with the outcome before its
+    audit) names the marks where the verifier's state is copied for the children
+    (``Outcome.copies``; ``yamabico.explore.audit``).
     """
     sink = ListSink()
     recorder = Recorder(prefix, fallback, sink, follower)
@@ -264,20 +274,26 @@ def run_once(
         recorder.read_stretches(len(points))  # the rest, the last up to the end
     batches = sink.batches()
     state, faults = final_state(machine, batches, INJECTED)
-    events = sink.events  # the Structs, for the audits (the batches are spent)
-    report = verify(events)
-    failed = list(report.failed)
-    if target.props:
+    out = Outcome(points, n, reason, state, (), footprints=recorder.footprints)
+    marks = () if copies_at is None else copies_at(out)
+    first = 0 if start is None else start.mark
+    if target.props:  # the properties read the whole run: every Struct, once
+        events = sink.events
+        report, out.copies = audit(events[first:], start, marks)
         from yamabico.props import check
 
         held = check(events if samples is None else records(events, samples.taken),
                      target.props)  # fmt: skip
-        failed.extend(f"property:{name}" for name in held.failed)
-    detail = ""
+        props_failed = [f"property:{name}" for name in held.failed]
+    else:
+        report, out.copies = audit(events_from(batches, first), start, marks)
+        props_failed = []
+    failed = [*report.failed, *props_failed]
     if faults:
         failed.append("fault")
         pu, pid, error = faults[0]
-        detail = f"{pu}/{pid}: {error}"
+        out.detail = f"{pu}/{pid}: {error}"
     elif report.failed:
-        detail = ", ".join(report.failed)
-    return Outcome(points, n, reason, state, tuple(failed), detail, footprints=recorder.footprints)
+        out.detail = ", ".join(report.failed)
+    out.failed = tuple(failed)
+    return out

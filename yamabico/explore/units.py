@@ -20,8 +20,9 @@ from __future__ import annotations
 import random
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
+from yamabico.explore.audit import MAX_COPIES, MIN_SHARED, Snapshot
 from yamabico.explore.run import Outcome, Run, Target, run_once
 from yamabico.kernel import Choice
 from yamabico.kernel.choice import FAULT, ORDER
@@ -33,6 +34,8 @@ class Node:
 
     prefix: list[int]
     sleep: dict[str, frozenset[str]]  # asleep at the prefix's last point: key -> footprint
+    #: the parent's verifier state at the branch point (this process only; see audit.py)
+    audit: Snapshot | None = field(default=None, compare=False, repr=False)
 
     @property
     def deviations(self) -> int:
@@ -113,21 +116,53 @@ def branches(
 def expand(
     target: Target, node: Node, max_deviations: int | None, reduce: bool
 ) -> tuple[Run, list[Node]]:
-    """Run ``node`` and give its children, in the order they are explored."""
-    if reduce:
-        sleeper = Sleeper(node)
-        out = run_once(target, node.prefix, _default, sleeper)
-        at = sleeper.at
-    else:
-        out = run_once(target, node.prefix, _default)
-        at = {}
-    if max_deviations is not None and node.deviations >= max_deviations:
+    """Run ``node`` and give its children, in the order they are explored.
+
+    Where at least ``audit.MIN_SHARED`` events come before a child's branch point
+    (at the run's last ``audit.MAX_COPIES`` such points), the child gets the
+    verifier's state there (:class:`audit.Snapshot`).
+    """
+    sleeper = Sleeper(node) if reduce else None
+    grows = max_deviations is None or node.deviations < max_deviations
+    kids: list[tuple[int, list[Node]]] = []
+    asked: list[bool] = []
+
+    def children_of(out: Outcome) -> list[int]:
+        """The children, per branch point; the marks where the verifier is copied."""
+        asked.append(True)
+        at = {} if sleeper is None else sleeper.at
+        picks = out.picks
+        for i in range(len(node.prefix), len(out.points)):
+            got = branches(out, i, at.get(i, {}), reduce, picks)
+            if got:
+                kids.append((i, got))
+        first = 0 if node.audit is None else node.audit.mark
+        marks = sorted({out.points[i].mark for i, _ in kids})
+        return [m for m in marks if m >= MIN_SHARED and m >= first][-MAX_COPIES:]
+
+    out = run_once(
+        target,
+        node.prefix,
+        _default,
+        sleeper,
+        start=node.audit,
+        copies_at=children_of if grows else None,
+    )
+    if not grows:
         return Run.of(out), []
-    children: list[Node] = []
-    picks = out.picks
-    for i in range(len(node.prefix), len(out.points)):
-        children.extend(branches(out, i, at.get(i, {}), reduce, picks))
-    return Run.of(out), children
+    if not asked:  # a cut run is not audited: its children all the same
+        children_of(out)
+    snapshots: dict[int, Snapshot] = {}
+    for i, got in kids:
+        mark = out.points[i].mark
+        if mark in out.copies:
+            snap = snapshots.get(mark)
+            if snap is None:
+                snap = snapshots[mark] = Snapshot(mark, out.copies[mark], 0)
+            snap.uses += len(got)
+            for child in got:
+                child.audit = snap
+    return Run.of(out), [child for _, got in kids for child in got]
 
 
 def explore_nodes(unit: DfsUnit) -> list[Part]:
@@ -159,6 +194,8 @@ def explore_nodes(unit: DfsUnit) -> list[Part]:
             stack.extend(reversed(children))
         if runs and runs[-1].failed and not unit.keep_going:
             stopped = True
+        for rest in stack:
+            rest.audit = None  # a verifier's state stays in this process
         parts.append((runs, stack[::-1]))
     return parts
 
