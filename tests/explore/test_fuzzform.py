@@ -16,7 +16,7 @@ import pytest
 
 from tests.cli.test_explore_cli import run_main
 from yamabico.explore import Limits, dfs
-from yamabico.explore.fuzzform import fuzz_target
+from yamabico.explore.fuzzform import fuzz_target, write_fuzz_counterexample
 from yamabico.fuzz.ops import OpSend, OpWait
 from yamabico.fuzz.reproduce import fuzz_schedule
 from yamabico.fuzz.scenario import (
@@ -137,6 +137,12 @@ def test_reproduce_re_runs_a_fuzz_form_counterexample_under_its_schedule(
     _log_under(text, deviations, again)  # repaired: the same text under its own schedule
     code, out, _ = run_main(["reproduce", str(again)], capsys)
     assert code == 0 and ": identical, " in out, out
+    # written again from the machine and the schedule: the same log, byte for byte
+    files = write_fuzz_counterexample(
+        two_senders(), 0, deviations, tmp_path / "ce2", failed=("property:a-first",)
+    )
+    assert files.log.name == ce_log.name
+    assert files.log.read_bytes() == ce_log.read_bytes()
 
 
 def test_a_malformed_schedule_of_a_fuzz_form_log_is_one_error_line(
