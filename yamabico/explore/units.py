@@ -19,11 +19,11 @@ from __future__ import annotations
 
 import random
 import time
-from collections.abc import Callable
-from dataclasses import dataclass
-from typing import Any
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
 
-from yamabico.explore.run import Outcome, Run, Target, footprint_of, run_once
+from yamabico.explore.audit import MAX_COPIES, MIN_SHARED, Snapshot
+from yamabico.explore.run import Outcome, Run, Target, run_once
 from yamabico.kernel import Choice
 from yamabico.kernel.choice import FAULT, ORDER
 
@@ -34,6 +34,8 @@ class Node:
 
     prefix: list[int]
     sleep: dict[str, frozenset[str]]  # asleep at the prefix's last point: key -> footprint
+    #: the parent's verifier state at the branch point (this process only; see audit.py)
+    audit: Snapshot | None = field(default=None, compare=False, repr=False)
 
     @property
     def deviations(self) -> int:
@@ -63,34 +65,42 @@ def _default(choice: Choice, i: int) -> int:
 
 
 class Sleeper:
-    """Follows one run and keeps its sleep set up to date at every choice point."""
+    """Follows one run and keeps its sleep set up to date at every choice point.
 
-    def __init__(self, node: Node, reduce: bool) -> None:
+    Nothing sleeps before the node's own points, nor once every sleeper woke (a run
+    puts no one to sleep): there the recorder need not ask (:meth:`live`), and the
+    sleep set is empty wherever it was not noted.
+    """
+
+    def __init__(self, node: Node) -> None:
         self.start = len(node.prefix)
         self.sleeping = dict(node.sleep)
         self.at: dict[int, dict[str, frozenset[str]]] = {}  # point -> sleep set there
-        self.reduce = reduce
-        self.out_points: list[Any] = []
-        self.sink: Any = None  # the run's ListSink (its events so far)
 
-    def stop(self, i: int, choice: Choice) -> bool:
+    def live(self, i: int) -> bool:
+        """Whether someone may still sleep at point ``i``."""
+        return i >= self.start and bool(self.sleeping)
+
+    def stop(self, i: int, choice: Choice, footprints: dict[int, frozenset[str]]) -> bool:
         """Called by the recorder at point ``i`` (already recorded): cut it or go on."""
-        if not self.reduce or i < self.start - 1:
-            return False
-        if i >= self.start and i >= 1:  # wake what the stretch since point i-1 touched
-            prev = self.out_points[i - 1]
-            here = footprint_of(self.sink.events[prev.mark : self.out_points[i].mark])
-            if prev.kind == ORDER:
-                here.add(prev.options[prev.pick])
+        if i >= 1:  # wake what the stretch since point i-1 touched
+            here = footprints[i - 1]
             self.sleeping = {k: f for k, f in self.sleeping.items() if not f & here}
         self.at[i] = dict(self.sleeping)
-        return i >= self.start and choice.kind == ORDER and choice.options[0] in self.sleeping
+        return choice.kind == ORDER and choice.options[0] in self.sleeping
 
 
-def branches(out: Outcome, i: int, sleeping: dict[str, frozenset[str]], reduce: bool) -> list[Node]:
-    """The alternatives at point ``i`` of a run that took option 0 there."""
+def branches(
+    out: Outcome,
+    i: int,
+    sleeping: dict[str, frozenset[str]],
+    reduce: bool,
+    picks: Sequence[int] | None = None,
+) -> list[Node]:
+    """The alternatives at point ``i`` of a run that took option 0 there (``picks``:
+    the run's, if the caller has them)."""
     point = out.points[i]
-    base = [p.pick for p in out.points[:i]]
+    base = list((out.picks if picks is None else picks)[:i])
     if point.kind != ORDER or not reduce:
         return [Node([*base, j], dict(sleeping)) for j in range(1, len(point.options))]
     done = dict(sleeping)
@@ -106,15 +116,53 @@ def branches(out: Outcome, i: int, sleeping: dict[str, frozenset[str]], reduce: 
 def expand(
     target: Target, node: Node, max_deviations: int | None, reduce: bool
 ) -> tuple[Run, list[Node]]:
-    """Run ``node`` and give its children, in the order they are explored."""
-    sleeper = Sleeper(node, reduce)
-    out = run_once(target, node.prefix, _default, sleeper.stop, sleeper)
-    if max_deviations is not None and node.deviations >= max_deviations:
+    """Run ``node`` and give its children, in the order they are explored.
+
+    Where at least ``audit.MIN_SHARED`` events come before a child's branch point
+    (at the run's last ``audit.MAX_COPIES`` such points), the child gets the
+    verifier's state there (:class:`audit.Snapshot`).
+    """
+    sleeper = Sleeper(node) if reduce else None
+    grows = max_deviations is None or node.deviations < max_deviations
+    kids: list[tuple[int, list[Node]]] = []
+    asked: list[bool] = []
+
+    def children_of(out: Outcome) -> list[int]:
+        """The children, per branch point; the marks where the verifier is copied."""
+        asked.append(True)
+        at = {} if sleeper is None else sleeper.at
+        picks = out.picks
+        for i in range(len(node.prefix), len(out.points)):
+            got = branches(out, i, at.get(i, {}), reduce, picks)
+            if got:
+                kids.append((i, got))
+        first = 0 if node.audit is None else node.audit.mark
+        marks = sorted({out.points[i].mark for i, _ in kids})
+        return [m for m in marks if m >= MIN_SHARED and m >= first][-MAX_COPIES:]
+
+    out = run_once(
+        target,
+        node.prefix,
+        _default,
+        sleeper,
+        start=node.audit,
+        copies_at=children_of if grows else None,
+    )
+    if not grows:
         return Run.of(out), []
-    children: list[Node] = []
-    for i in range(len(node.prefix), len(out.points)):
-        children.extend(branches(out, i, sleeper.at.get(i, {}), reduce))
-    return Run.of(out), children
+    if not asked:  # a cut run is not audited: its children all the same
+        children_of(out)
+    snapshots: dict[int, Snapshot] = {}
+    for i, got in kids:
+        mark = out.points[i].mark
+        if mark in out.copies:
+            snap = snapshots.get(mark)
+            if snap is None:
+                snap = snapshots[mark] = Snapshot(mark, out.copies[mark], 0)
+            snap.uses += len(got)
+            for child in got:
+                child.audit = snap
+    return Run.of(out), [child for _, got in kids for child in got]
 
 
 def explore_nodes(unit: DfsUnit) -> list[Part]:
@@ -146,6 +194,8 @@ def explore_nodes(unit: DfsUnit) -> list[Part]:
             stack.extend(reversed(children))
         if runs and runs[-1].failed and not unit.keep_going:
             stopped = True
+        for rest in stack:
+            rest.audit = None  # a verifier's state stays in this process
         parts.append((runs, stack[::-1]))
     return parts
 
