@@ -40,6 +40,7 @@ from heapq import heappop, heappush
 from typing import TYPE_CHECKING, Any, Final
 
 from yamabico.kernel import calls, transport
+from yamabico.kernel.choice import wire_us
 from yamabico.kernel.kinds import OTHER, REMOTE, RESUME, classify, constants
 from yamabico.kernel.link import InFlight
 from yamabico.kernel.pool import BUF_HEADER_BYTES
@@ -61,6 +62,7 @@ from yamabico.trace.records import (
 )
 
 if TYPE_CHECKING:
+    from yamabico.kernel.choice import Chooser
     from yamabico.kernel.machine import Machine
     from yamabico.kernel.process import Process
 
@@ -70,8 +72,14 @@ _MAX_LEN: Final = calls.MAX_LEN
 _HEAD: Final = BUF_HEADER_BYTES
 
 
-def run_burst(m: Machine, proc: Process, now: int, until_us: int, limit: int) -> None:
+def run_burst(
+    m: Machine, proc: Process, now: int, until_us: int, limit: int, chooser: Chooser | None = None
+) -> None:
     """Carry out the end of ``proc``'s busy period at ``now``, then run ahead.
+
+    With a ``chooser`` (exploration, ``kernel/choicefast.py``) it runs ahead only to
+    a busy end strictly before the heap's head (a tie is a choice point, asked by the
+    loop), and a remote ``Send`` asks the chooser for the wire time.
 
     Returns when the next busy end of its PU has been pushed on the heap, when the
     PU has nothing to run, or when a general handler left the dispatcher to the
@@ -259,8 +267,18 @@ def run_burst(m: Machine, proc: Process, now: int, until_us: int, limit: int) ->
                     count += 1
                     if trace:
                         ext((R_LINK_TX, now, name, item.msg, direction.name, direction.dst_pu))
+                    if chooser is None:
+                        arrival = now + direction.latency_us(len(item.data))
+                    else:  # a range or a stall is a choice: as transport.start_tx asks it
+                        m.now_us = now
+                        m._count = count
+                        m._n = n
+                        arrival = now + wire_us(m, direction, len(item.data))
+                        ext = m._ext  # the chooser may have flushed
+                        horizon = until_us + 1  # and the sink scheduled something
+                        if heap and heap[0][0] < horizon:
+                            horizon = heap[0][0]
                     n += 1
-                    arrival = now + direction.latency_us(len(item.data))
                     heappush(heap, (arrival, n, transport.arrive, (m, direction)))
                     if arrival < horizon:
                         horizon = arrival
@@ -395,7 +413,12 @@ def run_burst(m: Machine, proc: Process, now: int, until_us: int, limit: int) ->
                 if heap and heap[0][0] < horizon:
                     horizon = heap[0][0]
             if (
-                (end < horizon or (end <= until_us and heap[0][0] == end and heap[0][1] > n))
+                (
+                    end < horizon
+                    or (
+                        chooser is None and end <= until_us and heap[0][0] == end and heap[0][1] > n
+                    )
+                )
                 and count < limit
                 and m._stop_reason is None
             ):
@@ -493,7 +516,10 @@ def run_burst(m: Machine, proc: Process, now: int, until_us: int, limit: int) ->
             if heap and heap[0][0] < horizon:
                 horizon = heap[0][0]
         if (
-            (end < horizon or (end <= until_us and heap[0][0] == end and heap[0][1] > n))
+            (
+                end < horizon
+                or (chooser is None and end <= until_us and heap[0][0] == end and heap[0][1] > n)
+            )
             and count < limit
             and m._stop_reason is None
         ):

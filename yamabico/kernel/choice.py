@@ -138,9 +138,11 @@ def touch_key(action: Any, args: tuple[Any, ...]) -> str:
 
 
 def choice_loop(m: Machine, until_us: int, limit: int, chooser: Chooser) -> str:
-    """The general event loop, asking ``chooser`` at every tie between PUs."""
-    from yamabico.kernel.loop import FLUSH_FIELDS  # here: loop -> calls -> transport -> us
+    """The general event loop, asking ``chooser`` at every tie between PUs.
 
+    The reference for :func:`yamabico.kernel.choicefast.choice_fast_loop`, which the
+    machine runs instead unless ``fast`` is off.
+    """
     heap = m._heap
     pop = heapq.heappop
     while True:
@@ -161,7 +163,7 @@ def choice_loop(m: Machine, until_us: int, limit: int, chooser: Chooser) -> str:
         entry[2](*entry[3])
         if m._dirty:
             m._settle()
-        if len(m._buf) > FLUSH_FIELDS:
+        if len(m._buf) > m._flush_at:  # an EventSink: each action's events at its end
             m.flush()
 
 

@@ -25,6 +25,7 @@ from typing import Any
 from yamabico.errors import MachineError
 from yamabico.kernel import calls, transport
 from yamabico.kernel.choice import Chooser, choice_loop
+from yamabico.kernel.choicefast import choice_fast_loop
 from yamabico.kernel.costs import CostModel
 from yamabico.kernel.device import DeviceHandler
 from yamabico.kernel.dispatch import Action, Dispatcher
@@ -249,6 +250,8 @@ class Machine(Dispatcher):
     def _loop(self, until_us: int, limit: int) -> str:
         """The event loop: pop the next action, carry it out, settle the dispatcher."""
         if self.chooser is not None:  # exploration: ask at every tie (kernel/choice.py)
+            if self._fast:  # and run ahead wherever there is none (kernel/choicefast.py)
+                return choice_fast_loop(self, until_us, limit, self.chooser)
             return choice_loop(self, until_us, limit, self.chooser)
         if self._fast:
             return fast_loop(self, until_us, limit)
