@@ -23,9 +23,9 @@ things differ from :func:`yamabico.kernel.loop.fast_loop`:
 heap's least instant form a subtree at its root, so a walk from the root over
 children due at the same instant finds them all. When the default (the first in
 insertion order) is taken, the heap is left as it is; otherwise the head goes back
-and the one taken is cut out. Touch keys come from a table keyed by the action
-itself (the name test of :func:`choice.touch_key` remains for anything else), and
-each set of keys' :class:`Choice` is built once per run. The general
+and the one taken is cut out. The touch keys of the kernel's own actions are found
+by the action's identity (the name test of :func:`choice.touch_key` remains for
+anything else), and each set of keys' :class:`Choice` is built once per run. The general
 :func:`choice.choice_loop` stays as the reference (``Machine(fast=False)``);
 ``tests/kernel/test_choice_fast.py`` holds this loop to it.
 """
@@ -33,7 +33,6 @@ each set of keys' :class:`Choice` is built once per run. The general
 from __future__ import annotations
 
 import heapq
-from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
 from yamabico.kernel import fast, transport
@@ -44,52 +43,13 @@ from yamabico.kernel.settle import settle_fast
 if TYPE_CHECKING:
     from yamabico.kernel.machine import Machine
 
-Keyer = Callable[[tuple[Any, ...]], str]
-
-
-def _busy_key(args: tuple[Any, ...]) -> str:
-    return str(args[0].ctx.pu)
-
-
-def _arrive_key(args: tuple[Any, ...]) -> str:
-    return str(args[1].dst_pu)
-
-
-def _rcs_key(args: tuple[Any, ...]) -> str:
-    return str(args[1][0])
-
-
-def _retry_key(args: tuple[Any, ...]) -> str:
-    return str(args[1].name)
-
-
-def touch_table(m: Machine) -> dict[Any, Keyer]:
-    """The touch key of each kernel action, by the action itself (as ``touch_key``)."""
-    return {
-        m._busy_action: _busy_key,
-        transport.arrive: _arrive_key,
-        fast.arrive: _arrive_key,
-        transport.rcs_send: _rcs_key,
-        fast.rcs_send: _rcs_key,
-        transport.retry_waiting: _retry_key,
-    }
-
-
-def key_of(table: dict[Any, Keyer], action: Any, args: tuple[Any, ...]) -> str:
-    """``touch_key(action, args)``, by the table where it knows the action."""
-    try:
-        keyer = table.get(action)
-    except TypeError:  # an unhashable callable of the world
-        keyer = None
-    return touch_key(action, args) if keyer is None else keyer(args)
-
 
 def pick(
     heap: list[Any],
     first: Any,
     chooser: Chooser,
     t_us: int,
-    table: dict[Any, Keyer],
+    busy_done: Any,
     choices: dict[tuple[str, ...], Choice],
 ) -> Any:
     """The entry to carry out among ``first`` (just popped) and the others due at ``t_us``.
@@ -98,31 +58,46 @@ def pick(
     insertion order; with more than one key the chooser picks. The others stay on
     the heap.
     """
-    found: list[tuple[int, int]] = []  # (insertion number, heap index)
     size = len(heap)
+    if (size < 2 or heap[1][0] != t_us) and (size < 3 or heap[2][0] != t_us):
+        # the common case: one other entry is due, the head
+        key = _touch(first, busy_done)
+        other = _touch(heap[0], busy_done)
+        if key == other:
+            return first
+        options = (key, other)
+        choice = choices.get(options)
+        if choice is None:
+            choice = choices[options] = Choice(ORDER, "order " + "|".join(sorted(options)), options)
+        if (0, 1)[chooser.choose(choice)] == 0:  # (indexed as choice._pick indexes)
+            return first
+        return heapq.heapreplace(heap, first)
+    # the entries due at the least instant are a subtree at the root
+    found = [(heap[0][1], 0)]  # (insertion number, heap index)
     stack = [0]
     while stack:
-        i = stack.pop()
+        i = 2 * stack.pop() + 1
         if i < size and heap[i][0] == t_us:
             found.append((heap[i][1], i))
-            stack.append(2 * i + 1)
-            stack.append(2 * i + 2)
+            stack.append(i)
+        i += 1
+        if i < size and heap[i][0] == t_us:
+            found.append((heap[i][1], i))
+            stack.append(i)
     found.sort()
-    first_key = key_of(table, first[2], first[3])
-    keys = [first_key]
+    keys = [_touch(first, busy_done)]
     heads = [-1]  # heap indices of the candidates (-1: ``first``)
     for _, i in found:
-        entry = heap[i]
-        key = key_of(table, entry[2], entry[3])
+        key = _touch(heap[i], busy_done)
         if key not in keys:
             keys.append(key)
             heads.append(i)
     if len(keys) == 1:
         return first
-    options = tuple(keys)
-    choice = choices.get(options)
+    many = tuple(keys)
+    choice = choices.get(many)
     if choice is None:
-        choice = choices[options] = Choice(ORDER, "order " + "|".join(sorted(keys)), options)
+        choice = choices[many] = Choice(ORDER, "order " + "|".join(sorted(keys)), many)
     at = heads[chooser.choose(choice)]
     if at < 0:
         return first
@@ -133,6 +108,24 @@ def pick(
         heapq.heapify(heap)
     heapq.heappush(heap, first)
     return taken
+
+
+def _touch(entry: Any, busy_done: Any) -> str:
+    """``touch_key`` of a heap entry, by identity for the kernel's own actions."""
+    action = entry[2]
+    if action is busy_done:
+        return str(entry[3][0].ctx.pu)
+    if action is arrive or action is fast_arrive:
+        return str(entry[3][1].dst_pu)
+    if action is rcs_send or action is fast_rcs_send:
+        return str(entry[3][1][0])
+    return touch_key(action, entry[3])
+
+
+arrive = transport.arrive
+fast_arrive = fast.arrive
+rcs_send = transport.rcs_send
+fast_rcs_send = fast.rcs_send
 
 
 def choice_fast_loop(m: Machine, until_us: int, limit: int, chooser: Chooser) -> str:
@@ -147,7 +140,6 @@ def choice_fast_loop(m: Machine, until_us: int, limit: int, chooser: Chooser) ->
     arrive = transport.arrive
     fast_rcs_send = fast.rcs_send
     fast_arrive = fast.arrive
-    table = touch_table(m)
     choices: dict[tuple[str, ...], Choice] = {}
     while True:
         if m._stop_reason is not None:
@@ -162,7 +154,7 @@ def choice_fast_loop(m: Machine, until_us: int, limit: int, chooser: Chooser) ->
             return "duration"
         entry = pop(heap)
         if heap and heap[0][0] == now:
-            entry = pick(heap, entry, chooser, now, table, choices)
+            entry = pick(heap, entry, chooser, now, busy_done, choices)
         _, _, action, args = entry
         m.now_us = now
         if action is busy_done:

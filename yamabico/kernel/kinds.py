@@ -11,6 +11,7 @@ machine and never changes after boot, cached in one tuple per PU.
 
 from __future__ import annotations
 
+import functools
 from typing import TYPE_CHECKING, Any, Final
 
 from yamabico.kernel import calls
@@ -82,6 +83,19 @@ def classify(svc: Any, pu_name: str, pid: int) -> tuple[Any, Any]:
     return OTHER, 0
 
 
+def send_costs(send_us: int, per_byte_us: int) -> tuple[int, ...]:
+    """The cost of a ``Send`` of each size, 0..255 bytes [us]: built once per pair of
+    int costs (every run of an exploration builds its machine again)."""
+    if type(send_us) is int and type(per_byte_us) is int:
+        return _send_costs(send_us, per_byte_us)
+    return tuple(send_us + per_byte_us * size for size in range(calls.MAX_LEN + 1))
+
+
+@functools.lru_cache(maxsize=64)
+def _send_costs(send_us: int, per_byte_us: int) -> tuple[int, ...]:
+    return tuple(send_us + per_byte_us * size for size in range(calls.MAX_LEN + 1))
+
+
 def constants(m: Machine, pu: ProcessingUnit) -> tuple[Any, ...]:
     """What a burst on ``pu`` reads and never changes after boot, as one tuple (cached).
 
@@ -107,7 +121,7 @@ def constants(m: Machine, pu: ProcessingUnit) -> tuple[Any, ...]:
             pu.ready,
             pu.links,
             m.pus,
-            [costs.send_us + costs.send_per_byte_us * size for size in range(calls.MAX_LEN + 1)],
+            send_costs(costs.send_us, costs.send_per_byte_us),
             {
                 id(other.address): (other.pid if unit is pu else -1)
                 for unit in m.pus.values()
