@@ -20,6 +20,13 @@ machine's speed for Python is printed first and last (the CPU time of
 ``sum(range(10**8))``, about 1.3 s on an unshared modern core): pan's C loop is not
 slowed as the interpreter is when the machine is shared.
 
+The kernel alone: the 3-PU machine (20 rounds) and the relay run with every event
+kept in memory and no exploration around them, with no chooser, with a chooser
+asked at every choice point that takes option 0 (the chooser-aware fast loop,
+``kernel/choicefast.py``) and with that chooser on the general path
+(``fast=False``: the general ``choice_loop``), events per CPU s: what a choice point
+costs the kernel, and what the rest costs where none is possible.
+
 Workers: the same dfs (the 3-PU machine, every schedule within ``--workers-k``
 deviations) on 1 and on 2 worker processes (``--workers``), CPU time (this process
 and its workers) and wall time side by side, and schedules per second. On a
@@ -51,6 +58,7 @@ from yamabico.explore import Limits, Target, dfs
 from yamabico.explore.scenario import scenario_target
 from yamabico.fleet import open_engine
 from yamabico.kernel import SVC, Chooser, Context, Machine, Send, Wait
+from yamabico.sim.build import build
 from yamabico.sim.builtins import load
 from yamabico.trace.sink import ListSink
 
@@ -188,6 +196,55 @@ def spin(rounds: int) -> tuple[float, float, float, str] | None:
         return transitions / max(cpu, 1e-3), transitions / secs, float(m_st.group(1)) / secs, shown
 
 
+class _Always0:
+    """A chooser asked at every choice point that always takes today's choice."""
+
+    def __init__(self) -> None:
+        self.asked = 0
+
+    def choose(self, choice: Any) -> int:
+        self.asked += 1
+        return 0
+
+
+def _kernel_machine(what: str, mode: str) -> tuple[Machine, int, _Always0]:
+    chooser = _Always0()
+    if what == "relay":
+        m = build(load("relay"), 0, sink=ListSink()).machine
+        until = 10_000_000
+    else:
+        m, until, _ = _build(20, ListSink(), chooser)
+    m.chooser = None
+    if mode == "general":
+        m.fast = False
+    if mode != "no chooser":
+        m.chooser = chooser
+    return m, until, chooser
+
+
+def kernel_rows() -> None:
+    """The kernel alone (events kept in memory, no exploration around it): each machine
+    with no chooser, with a chooser asked at every point (taking option 0), and with
+    that chooser on the general path (``fast=False``); events per CPU s."""
+    print(f"kernel alone, events per CPU s (x: of no chooser), {'asks':>5} per run")
+    for what, runs in (("3-PU, 20 rounds", 30), ("relay", 3)):
+        cells = []
+        base = 0.0
+        asked = 0
+        for mode in ("no chooser", "chooser", "general"):
+            events = 0
+            c0 = time.process_time()
+            for _ in range(runs):
+                m, until, chooser = _kernel_machine(what.split(",")[0], mode)
+                m.run(until)
+                events += m.events_emitted
+                asked = max(asked, chooser.asked)
+            rate = events / (time.process_time() - c0)
+            base = base or rate
+            cells.append(f"{mode} {rate:9,.0f} ({rate / base:.2f}x)")
+        print(f"  {what:16} " + "  ".join(cells) + f"  {asked:5}")
+
+
 def explore_rows(rows: list[tuple[str, Target, Limits]]) -> list[float]:
     """Measure and print each row; each row's kernel events per CPU s."""
     print(f"{'target':22} {'runs':>6} {'schedules':>9} {'events':>10} "
@@ -232,11 +289,13 @@ def main() -> None:
         print(f"yamabico from {Path(yamabico.__file__).parent}")
         for _ in (1, 2):
             explore_rows(rows)
+            kernel_rows()
         return
     ratios: list[tuple[float, float, float, float]] = []
     for turn in (1, 2):  # yamabico, SPIN, yamabico, SPIN
         print(f"\nturn {turn}: yamabico")
         _, free, bounded = explore_rows(rows)
+        kernel_rows()
         got = spin(args.spin_rounds)
         if got is None:
             print("SPIN: not installed (apt-get install -y spin gcc); no ratio")
