@@ -155,3 +155,38 @@ def test_a_malformed_schedule_of_a_fuzz_form_log_is_one_error_line(
     code, _, err = run_main(["reproduce", str(tmp_path / "bad2.mcap")], capsys)
     assert code == 2 and err.startswith("error: ") and "positions must increase" in err
     assert len(err.strip().splitlines()) == 1
+
+
+def test_recording_a_fuzz_form_counterexample_shows_its_failing_schedule(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    deviations = ((0, 1),)  # the one deviation that puts B's message first
+    files = write_fuzz_counterexample(
+        two_senders(), 0, deviations, tmp_path / "ce", failed=("property:a-first",)
+    )
+    props = tmp_path / "a-first.props"
+    props.write_text(A_FIRST, encoding="utf-8")
+    code, out, _ = run_main(["verify", str(files.log), "--props", str(props)], capsys)
+    assert code == 1 and "a-first" in out  # the counterexample fails ...
+    again = tmp_path / "again.mcap"
+    code, out, _ = run_main(["record", str(files.scenario), "-o", str(again)], capsys)
+    assert code == 0, out
+    with open_log(files.log) as ce, open_log(again) as rec:
+        assert list(rec.events()) == list(ce.events())  # ... and so does its recording
+        assert rec.metadata["schedule"] == json.dumps([list(d) for d in deviations])
+    code, out, _ = run_main(["verify", str(again), "--props", str(props)], capsys)
+    assert code == 1 and "a-first" in out
+    code, out, _ = run_main(["reproduce", str(again), "--json"], capsys)
+    assert code == 0 and json.loads(out)["identical"], out
+    # Planted: the same machine without its schedule is the default run, which passes.
+    default = tmp_path / "default.mcap"
+    _log_under(files.scenario.read_text(encoding="utf-8"), (), default)
+    with open_log(default) as log:
+        assert list(log.events()) != list(rec_events(again))
+    code, out, _ = run_main(["verify", str(default), "--props", str(props)], capsys)
+    assert code == 0, out
+
+
+def rec_events(path: Path) -> list[object]:
+    with open_log(path) as log:
+        return list(log.events())
