@@ -67,13 +67,19 @@ def test_a_generated_machine_is_explored_and_its_race_found() -> None:
     assert first.labels[i].startswith("order ")
 
 
-def test_explore_writes_a_fuzz_form_counterexample(
-    tmp_path: Path, capsys: pytest.CaptureFixture[str]
-) -> None:
+def _files(tmp_path: Path) -> tuple[Path, Path]:
+    """The two-senders machine and its property ``a-first``, as files."""
     scenario = tmp_path / "two-senders.toml"
     scenario.write_text(two_senders(), encoding="utf-8")
     props = tmp_path / "a-first.props"
     props.write_text(A_FIRST, encoding="utf-8")
+    return scenario, props
+
+
+def test_explore_writes_a_fuzz_form_counterexample(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    scenario, props = _files(tmp_path)
     out_dir = tmp_path / "ce"
     args = ["explore", str(scenario), "--props", str(props), "--out", str(out_dir), "--json"]
     code, out, _ = run_main([*args, "--max-deviations", "0"], capsys)
@@ -106,10 +112,7 @@ def _log_under(text: str, deviations: tuple[tuple[int, int], ...], path: Path) -
 def test_reproduce_re_runs_a_fuzz_form_counterexample_under_its_schedule(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    scenario = tmp_path / "two-senders.toml"
-    scenario.write_text(two_senders(), encoding="utf-8")
-    props = tmp_path / "a-first.props"
-    props.write_text(A_FIRST, encoding="utf-8")
+    scenario, props = _files(tmp_path)
     out_dir = tmp_path / "ce"
     args = ["explore", str(scenario), "--props", str(props), "--out", str(out_dir)]
     code, out, _ = run_main([*args, "--max-deviations", "1"], capsys)
@@ -164,8 +167,7 @@ def test_recording_a_fuzz_form_counterexample_shows_its_failing_schedule(
     files = write_fuzz_counterexample(
         two_senders(), 0, deviations, tmp_path / "ce", failed=("property:a-first",)
     )
-    props = tmp_path / "a-first.props"
-    props.write_text(A_FIRST, encoding="utf-8")
+    _, props = _files(tmp_path)
     code, out, _ = run_main(["verify", str(files.log), "--props", str(props)], capsys)
     assert code == 1 and "a-first" in out  # the counterexample fails ...
     again = tmp_path / "again.mcap"
@@ -181,12 +183,7 @@ def test_recording_a_fuzz_form_counterexample_shows_its_failing_schedule(
     # Planted: the same machine without its schedule is the default run, which passes.
     default = tmp_path / "default.mcap"
     _log_under(files.scenario.read_text(encoding="utf-8"), (), default)
-    with open_log(default) as log:
-        assert list(log.events()) != list(rec_events(again))
+    with open_log(default) as log, open_log(again) as rec:
+        assert list(log.events()) != list(rec.events())
     code, out, _ = run_main(["verify", str(default), "--props", str(props)], capsys)
     assert code == 0, out
-
-
-def rec_events(path: Path) -> list[object]:
-    with open_log(path) as log:
-        return list(log.events())
