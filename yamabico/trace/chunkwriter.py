@@ -14,8 +14,9 @@ on the running sizes). :class:`PackedIndex` writes a chunk's message index in on
 ``struct.pack``.
 
 The Writer's internals are reached through its private attributes (its chunk
-builder and statistics); the mcap version is pinned by the golden logs' test,
-which fails on any byte of difference.
+builder and statistics), so ``pyproject.toml`` holds mcap below its next minor
+version, and the golden logs' test fails on any byte of difference when it is
+raised.
 """
 
 from __future__ import annotations
