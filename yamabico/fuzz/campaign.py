@@ -45,6 +45,7 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, Final
 
 from hypothesis import HealthCheck, Phase, Verbosity, given, seed, settings, target
+from hypothesis import strategies as st
 from hypothesis.database import ExampleDatabase
 
 from yamabico.fuzz.budget import BudgetSink, RunDidNotEnd, watchdog
@@ -76,6 +77,9 @@ KERNEL_INVARIANTS: Final = tuple(i for i in IDS if i not in PROGRAM_RULES)
 KERNEL_ERROR: Final = "kernel-error"  # the kernel raised: "a kernel bug stops the run loudly"
 MODEL_AGREEMENT: Final = "model-agreement"  # a run differs from the reference model
 DEFAULT_MAX_EVENTS: Final = 5000  # a run's event budget
+#: Machines one Hypothesis example holds (see "Several machines per example" above).
+MACHINES_PER_EXAMPLE: Final = 4
+PASSED_KEPT: Final = 4096  # passing machines remembered while a failure shrinks
 RUN_ENDS: Final = "run-ends"  # the run exceeded its event budget or memory bound: a livelock?
 HELD_ENOUGH: Final = 4  # messages in one link direction: the target stops pushing there
 WATCHDOG_S: Final = 20.0  # [s] of CPU, for a loop that emits no events (never in a sane run)
@@ -320,6 +324,10 @@ def run_campaign(
     campaign then depends on what the folder holds, not on its seed alone.
     """
     phases = (Phase.generate, Phase.target, Phase.shrink)
+    strategy = machines(config.gen)
+    # Machines that passed (a run is a pure function of its machine): while a failure
+    # shrinks, the machines of its example before the failing one are mostly unchanged.
+    passed: set[FuzzScenario] = set()
     coverage = Coverage()
     result = CampaignResult(config, 0, 0.0, coverage)
     start = time.perf_counter()
@@ -343,7 +351,7 @@ def run_campaign(
     # @settings outside @seed: @seed sets database=None on the settings it finds.
     @settings(
         settings.get_profile("default"),  # not whatever profile a test suite loaded
-        max_examples=config.examples,
+        max_examples=-(-config.examples // MACHINES_PER_EXAMPLE),
         database=database,
         deadline=None,
         derandomize=False,
@@ -354,35 +362,52 @@ def run_campaign(
         print_blob=False,
     )
     @seed(config.seed)
-    @given(machines(config.gen))
-    def campaign(scenario: FuzzScenario) -> None:
-        scenario = dataclasses.replace(scenario, max_events=config.max_events)
-        outcome = run_example(
-            scenario,
-            max_events=config.max_events,
-            invariants=config.invariants,
-            model=config.model,
-            props=config.props,
-        )
-        if outcome.batches is not None:
-            seen = survey_records(scenario, outcome.batches)
-        else:
-            seen = survey(scenario, outcome.events)
-        # Steer towards the boundaries: full pools, long lines on the links.
-        target(seen.peak_pool, label="peak pool use")
-        # Capped: three behind the wire is the corner; longer lines only cost time.
-        target(float(min(seen.most_held, HELD_ENOUGH)), label="messages held in a link")
+    @given(st.data())
+    def campaign(data: st.DataObject) -> None:
+        peak_pool, most_held = 0.0, 0
+        failure: Outcome | None = None
         if result.found_at is None:
-            result.examples += 1
-            coverage.add(outcome.events, seen)
-        else:
-            result.shrinks += 1
-        if not outcome.ok:
+            passed.clear()  # only the failing example's own machines are worth keeping
+        for _ in range(MACHINES_PER_EXAMPLE):
+            scenario = data.draw(strategy)
+            if result.found_at is None and result.examples >= config.examples:
+                continue  # the last example holds more machines than the budget needs
+            scenario = dataclasses.replace(scenario, max_events=config.max_events)
+            if result.found_at is not None and scenario in passed:
+                continue  # shrinking: a machine before the failing one, unchanged, passes
+            outcome = run_example(
+                scenario,
+                max_events=config.max_events,
+                invariants=config.invariants,
+                model=config.model,
+                props=config.props,
+            )
+            if outcome.batches is not None:
+                seen = survey_records(scenario, outcome.batches)
+            else:
+                seen = survey(scenario, outcome.events)
+            peak_pool = max(peak_pool, seen.peak_pool)
+            most_held = max(most_held, seen.most_held)
             if result.found_at is None:
-                result.found_at = result.examples
-            result.failure = outcome  # Hypothesis replays the smallest one last
+                result.examples += 1
+                coverage.add(outcome.events, seen)
+            else:
+                result.shrinks += 1
+            if not outcome.ok:
+                if result.found_at is None:
+                    result.found_at = result.examples
+                failure = outcome
+                break  # the machines after it are not drawn: they are not needed to fail
+            if len(passed) < PASSED_KEPT:
+                passed.add(scenario)
+        # Steer towards the boundaries: full pools, long lines on the links.
+        target(peak_pool, label="peak pool use")
+        # Capped: three behind the wire is the corner; longer lines only cost time.
+        target(float(min(most_held, HELD_ENOUGH)), label="messages held in a link")
+        if failure is not None:
+            result.failure = failure  # Hypothesis replays the smallest one last
         progress()
-        if not outcome.ok:
+        if failure is not None:
             raise _Found
 
     with _no_local_constants(), contextlib.suppress(_Found):

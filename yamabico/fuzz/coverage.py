@@ -75,13 +75,15 @@ class Coverage:
     def add(self, events: Sequence[Event], seen: Survey | None = None) -> None:
         """Count one run's events, from what :func:`~yamabico.fuzz.situations.survey`
         saw in them (surveyed here, without the scenario, when not given)."""
-        if seen is None:
-            seen = survey(None, events)
+        self.add_run(seen if seen is not None else survey(None, events), len(events))
+
+    def add_run(self, seen: Survey, events: int) -> None:
+        """Count one run of ``events`` events from its survey alone (no event needed)."""
         self.situations.update(seen.situations)
         self.peak_pool = max(self.peak_pool, seen.peak_pool)
         self.most_held = max(self.most_held, seen.most_held)
         self.runs += 1
-        self.events += len(events)
+        self.events += events
         self.kinds.update(_tag(k) for k in seen.kinds)
         self.statuses.update(seen.statuses)
         self.svcs.update(seen.svcs)
