@@ -26,6 +26,18 @@ in the *loaded* local modules into examples (a private mechanism, see
 :func:`_no_local_constants`), which would make ``yamabico fuzz`` and the same
 campaign under pytest, or after an unrelated edit, generate different machines.
 
+Several machines per example: Hypothesis's engine costs about as much per example
+as drawing a whole machine, so one example holds :data:`MACHINES_PER_EXAMPLE`
+machines, drawn one at a time (``st.data()``) and run in order; a failing machine
+ends its example (nothing is drawn after it, so the choices alone say how many
+machines an example draws). ``--examples`` still counts machines: the campaign makes
+``examples / MACHINES_PER_EXAMPLE`` Hypothesis examples (rounded up; machines past the
+budget in the last one are drawn, not run), ``found_at`` is the failing machine's
+rank, and a slice of the ledger is the same 50 machines. Shrinking is Hypothesis's,
+on the whole example: the machines before the failing one shrink to trivial ones
+(their passing runs are remembered, a run being a pure function of its machine),
+and :mod:`~yamabico.fuzz.reduce` then works on the failing machine alone.
+
 What is checked: the user's properties, if any (``--props``), and every invariant of
 the verifier except the rules about
 *programs* rather than the kernel (:data:`PROGRAM_RULES`): a generated program
