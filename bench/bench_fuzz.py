@@ -28,9 +28,10 @@ import os
 import time
 
 from hypothesis import HealthCheck, Phase, given, seed, settings
+from hypothesis import strategies as st
 
 from yamabico.fuzz.budget import BudgetSink
-from yamabico.fuzz.campaign import CampaignConfig, audit, run_campaign
+from yamabico.fuzz.campaign import MACHINES_PER_EXAMPLE, CampaignConfig, audit, run_campaign
 from yamabico.fuzz.observed import observe_machine, observe_records
 from yamabico.fuzz.scenario import FuzzScenario, build_machine
 from yamabico.fuzz.situations import survey
@@ -49,24 +50,27 @@ def gen_config(ops: int) -> GenConfig:
 def generate(
     config: GenConfig, examples: int, seed_: int
 ) -> tuple[list[FuzzScenario], float, float]:
-    """The machines the campaign generates, and the (wall, cpu) time Hypothesis takes."""
+    """The machines the campaign generates (as many per Hypothesis example as it draws),
+    and the (wall, cpu) time Hypothesis takes."""
     out: list[FuzzScenario] = []
+    strategy = machines(config)
 
     @seed(seed_)
     @settings(
-        max_examples=examples,
+        max_examples=-(-examples // MACHINES_PER_EXAMPLE),
         database=None,
         deadline=None,
         phases=(Phase.generate,),
         suppress_health_check=list(HealthCheck),
     )
-    @given(machines(config))
-    def collect(scenario: FuzzScenario) -> None:
-        out.append(scenario)
+    @given(st.data())
+    def collect(data: st.DataObject) -> None:
+        for _ in range(MACHINES_PER_EXAMPLE):
+            out.append(data.draw(strategy))
 
     t0, c0 = time.perf_counter(), time.process_time()
     collect()
-    return out, time.perf_counter() - t0, time.process_time() - c0
+    return out[:examples], time.perf_counter() - t0, time.process_time() - c0
 
 
 def campaign(args: tuple[int, int, int]) -> tuple[int, int, float, float]:
@@ -80,6 +84,13 @@ def campaign(args: tuple[int, int, int]) -> tuple[int, int, float, float]:
     return r.examples, r.coverage.events, r.elapsed_s, time.process_time() - c0
 
 
+def calibration() -> float:
+    """CPU seconds of ``sum(range(10**8))``: how slow this machine's Python is today."""
+    c0 = time.process_time()
+    sum(range(10**8))
+    return time.process_time() - c0
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--examples", type=int, default=1000)
@@ -87,6 +98,7 @@ def main() -> None:
     p.add_argument("--ops", type=int, default=70, help="instructions per program (about)")
     a = p.parse_args()
 
+    calib = calibration()
     n, events, wall, cpu = campaign((a.examples, a.seed, a.ops))
 
     scenarios, g_wall, g_cpu = generate(gen_config(a.ops), a.examples, a.seed)
@@ -123,13 +135,18 @@ def main() -> None:
 
     print(f"fuzz campaign, {a.examples} examples, seed {a.seed}, ~{a.ops} instructions/program")
     print(
-        f"  machines: {n_pus / len(scenarios):.1f} PUs, {n_procs / len(scenarios):.1f} "
+        f"  calibration: sum(range(10**8)) took {calib:.2f} s cpu "
+        "(about 1.3 s on an unshared modern core)"
+    )
+    print(
+        f"  {MACHINES_PER_EXAMPLE} machines per Hypothesis example; the parts' machines: "
+        f"{n_pus / len(scenarios):.1f} PUs, {n_procs / len(scenarios):.1f} "
         f"processes, {n_ops / n_procs:.0f} instructions and {n_svcs / n_procs:.0f} SVCs "
         f"run per program, {n_events / len(runs):.0f} events per run"
     )
     print(
         f"  one core:  {n / wall:7.0f} examples/s wall, {n / cpu:7.0f} per cpu-second "
-        f"({events / cpu:.0f} kernel events per cpu-second)"
+        f"({events / n:.0f} events per example, {events / cpu:.0f} kernel events per cpu-second)"
     )
     print(
         f"  two cores: {two_cores:7.0f} examples/s wall, {two_cpu:7.0f} if each core "
