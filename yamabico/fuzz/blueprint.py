@@ -40,6 +40,7 @@ replies to register A across links.
 from __future__ import annotations
 
 import enum
+import functools
 from collections.abc import Sequence
 from typing import Final
 
@@ -221,6 +222,15 @@ _KINDS: Final = (
 )
 
 
+# Ops are frozen values: one instance per distinct op serves every machine (building
+# them was a good part of decoding a machine).
+_sleep: Final = functools.lru_cache(maxsize=4096)(OpSleep)
+_send: Final = functools.lru_cache(maxsize=4096)(OpSend)
+_compute: Final = functools.lru_cache(maxsize=4096)(OpCompute)
+_alarm: Final = functools.lru_cache(maxsize=4096)(OpAlarm)
+_WAIT_OP: Final = OpWait()
+
+
 def _ops(
     body: bytes, reach: Reach, features: Feature, uniform_len: int, quantum: int
 ) -> tuple[Op, ...]:
@@ -230,6 +240,7 @@ def _ops(
     known = reach.known
     remote = tuple(a for a in known if a[0] != reach.me[0]) or known  # (known: none remote)
     ops: list[Op] = []
+    add = ops.append
     n = len(kinds)
     for k in range(0, len(body) - OP_BYTES + 1, OP_BYTES):
         code, a, b = body[k], body[k + 1], body[k + 2]
@@ -239,25 +250,24 @@ def _ops(
         length = uniform_len if uniform else a % 7
         key = (a >> 3) % 4  # the paper's keys: 0 start, 1 stop, 2 change parameter
         if kind == "sleep":
-            ops.append(OpSleep(quantum * (a % 16) if aligned else 80 * a))
+            add(_sleep(quantum * (a % 16) if aligned else 80 * a))
         elif kind == "wait":
-            ops.append(OpWait())
+            add(_WAIT_OP)
         elif kind == "send" and known:
             # Three sends in four go to another PU when the process knows one there.
             pick = remote if b & 3 and remote is not known else known
-            ops.append(OpSend(pick[(b >> 2) % len(pick)], length, key))
+            add(_send(pick[(b >> 2) % len(pick)], length, key))
         elif kind == "reply" or kind == "send":
-            ops.append(OpSend("sender", length, key))
+            add(_send("sender", length, key))
         elif kind == "compute":
-            ops.append(OpCompute(quantum * (a % 4) if aligned else 12 * a))
+            add(_compute(quantum * (a % 4) if aligned else 12 * a))
         elif kind == "alarm":
             us = quantum * (b % 16) if aligned else 80 * b
-            ops.append(OpAlarm(us, length % 4 if not uniform else length, key))
+            add(_alarm(us, length % 4 if not uniform else length, key))
         elif kind == "burst" and remote:
-            dst = remote[b % len(remote)]
-            ops.extend(OpSend(dst, length, key) for _ in range(2 + b // 64))
+            ops += [_send(remote[b % len(remote)], length, key)] * (2 + b // 64)
         elif kind == "burst":
-            ops.extend(OpSend("sender", length, key) for _ in range(2 + b // 64))
+            ops += [_send("sender", length, key)] * (2 + b // 64)
         elif kind == "io":
             ops.append(OpIo(ECHO_DEVICE, length))
         else:  # bad calls, decoded as the classic generator does (codes 200..255)
