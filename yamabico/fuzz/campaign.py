@@ -26,17 +26,17 @@ in the *loaded* local modules into examples (a private mechanism, see
 :func:`_no_local_constants`), which would make ``yamabico fuzz`` and the same
 campaign under pytest, or after an unrelated edit, generate different machines.
 
-Several machines per example: Hypothesis's engine costs about as much per example
-as drawing a whole machine, so one example holds :data:`MACHINES_PER_EXAMPLE`
+Machines per example: one Hypothesis example may hold :data:`MACHINES_PER_EXAMPLE`
 machines, drawn one at a time (``st.data()``) and run in order; a failing machine
 ends its example (nothing is drawn after it, so the choices alone say how many
-machines an example draws). ``--examples`` still counts machines: the campaign makes
-``examples / MACHINES_PER_EXAMPLE`` Hypothesis examples (rounded up; machines past the
-budget in the last one are drawn, not run), ``found_at`` is the failing machine's
-rank, and a slice of the ledger is the same 50 machines. Shrinking is Hypothesis's,
-on the whole example: the machines before the failing one shrink to trivial ones
-(their passing runs are remembered, a run being a pure function of its machine),
-and :mod:`~yamabico.fuzz.reduce` then works on the failing machine alone.
+machines an example draws). ``--examples`` counts machines, ``found_at`` is the
+failing machine's rank, a slice of the ledger is the same 50 machines. It is 1:
+four per example cut Hypothesis's cost per machine by half (bench_fuzz), but
+``target()``'s hill climbing then changes one machine and shifts the choices of the
+ones after it, which are read as zeros: half a campaign's machines became trivial
+runs; with fixed-size draws they did not, but a planted bug was then missed at its
+seed (docs/fuzzing.md). While a failure shrinks, the machines that passed are
+remembered (a run is a pure function of its machine) and not run again.
 
 What is checked: the user's properties, if any (``--props``), and every invariant of
 the verifier except the rules about
@@ -89,8 +89,8 @@ KERNEL_INVARIANTS: Final = tuple(i for i in IDS if i not in PROGRAM_RULES)
 KERNEL_ERROR: Final = "kernel-error"  # the kernel raised: "a kernel bug stops the run loudly"
 MODEL_AGREEMENT: Final = "model-agreement"  # a run differs from the reference model
 DEFAULT_MAX_EVENTS: Final = 5000  # a run's event budget
-#: Machines one Hypothesis example holds (see "Several machines per example" above).
-MACHINES_PER_EXAMPLE: Final = 4
+#: Machines one Hypothesis example holds (see "Machines per example" above).
+MACHINES_PER_EXAMPLE: Final = 1
 PASSED_KEPT: Final = 4096  # passing machines remembered while a failure shrinks
 RUN_ENDS: Final = "run-ends"  # the run exceeded its event budget or memory bound: a livelock?
 HELD_ENOUGH: Final = 4  # messages in one link direction: the target stops pushing there
