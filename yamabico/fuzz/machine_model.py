@@ -114,6 +114,7 @@ class _Pu:
     lines: dict[str, _Line] = field(default_factory=dict)  # destination PU -> direction
     blocked: list[_Line] = field(default_factory=list)  # lines holding a message for it
     backlog: deque[tuple[int, bytes]] = field(default_factory=deque)  # RCS messages
+    obs: PuObserved = field(default_factory=PuObserved)  # what it did (MachineModel.obs)
 
     def fits(self, n: int) -> bool:
         return self.used + n + DESCRIPTOR <= self.capacity
@@ -138,7 +139,7 @@ class MachineModel:
             self.pus[spec.name] = _Pu(
                 spec.name, CostModel(**dict(spec.costs)), spec.pool_bytes, frozenset(spec.devices)
             )
-            self.obs[spec.name] = PuObserved()
+            self.obs[spec.name] = self.pus[spec.name].obs
         for lk in scenario.links:
             for a, b in ((lk.a, lk.b), (lk.b, lk.a)):
                 self.pus[a].lines[b] = _Line(a, b, lk.per_msg_us, lk.per_byte_us)
@@ -212,7 +213,7 @@ class MachineModel:
     # -- the dispatcher --------------------------------------------------------------------
 
     def _state(self, pu: _Pu, proc: _Proc, frm: str | None, to: str, cause: str) -> None:
-        self.obs[pu.name].states.append((self.t, proc.pid, frm, to, cause))
+        pu.obs.states.append((self.t, proc.pid, frm, to, cause))
 
     def _activate(self, pu: _Pu, proc: _Proc, cause: str, msg: int | None) -> None:
         self._state(pu, proc, None if cause == "boot" else proc.state, ACTIVE, cause)
@@ -232,10 +233,16 @@ class MachineModel:
         self.dirty.append(pu)
 
     def _top(self, pu: _Pu) -> _Proc | None:
+        """The highest priority active process, the first to become active among equals."""
         if not pu.active:
             return None
-        ready = [p for p in pu.procs.values() if p.state == ACTIVE and not p.dead]
-        return min(ready, key=lambda p: (-p.priority, p.stamp), default=None)
+        top = None
+        for p in pu.procs.values():
+            if p.state != ACTIVE or p.dead:
+                continue
+            if top is None or (p.priority, -p.stamp) > (top.priority, -top.stamp):
+                top = p
+        return top
 
     def _settle(self) -> None:
         while self.dirty:
@@ -303,7 +310,7 @@ class MachineModel:
         self._pay(proc, cost)
 
     def _fault(self, pu: _Pu, proc: _Proc) -> None:
-        self.obs[pu.name].faults.append((self.t, proc.pid))
+        pu.obs.faults.append((self.t, proc.pid))
         proc.dead = True
         proc.pending = None
         if pu.running is proc:
@@ -318,23 +325,24 @@ class MachineModel:
 
     @staticmethod
     def _cost(c: CostModel, svc: object) -> int | None:
-        if isinstance(svc, WaitSvc):
+        # By exact type, as the kernel dispatches an SVC (docs/kernel.md).
+        if type(svc) is WaitSvc:
             return c.wait_us
-        if isinstance(svc, Send):
+        if type(svc) is Send:
             return c.send_us + c.send_per_byte_us * min(len(svc.data), MAX_LEN)
-        if isinstance(svc, Compute):
+        if type(svc) is Compute:
             return c.compute_us + max(svc.us, 0)
-        if isinstance(svc, Alarm):
+        if type(svc) is Alarm:
             return c.alarm_us
-        if isinstance(svc, Io):
+        if type(svc) is Io:
             return c.io_us
         return None
 
     def _svc(self, pu: _Pu, proc: _Proc, name: str, status: str) -> None:
-        self.obs[pu.name].svcs.append((self.t, proc.pid, name, status))
+        pu.obs.svcs.append((self.t, proc.pid, name, status))
 
     def _perform(self, pu: _Pu, proc: _Proc, svc: object) -> object:
-        if isinstance(svc, WaitSvc):
+        if type(svc) is WaitSvc:
             self._svc(pu, proc, "wait", "ok")
             if proc.held is not None:
                 self._free(pu, proc.held)  # "freed after the message is processed"
@@ -344,13 +352,13 @@ class MachineModel:
             self._leave(pu, proc, WAIT, "wait")
             proc.receiving = True
             return _BLOCKED
-        if isinstance(svc, Send):
+        if type(svc) is Send:
             return self._send(pu, proc, svc)
-        if isinstance(svc, Compute):
+        if type(svc) is Compute:
             status = "ok" if svc.us >= 0 else "EINVAL"
             self._svc(pu, proc, "compute", status)
             return status
-        if isinstance(svc, Alarm):
+        if type(svc) is Alarm:
             status = "ok" if svc.us >= 0 and len(svc.data) <= MAX_LEN else "EINVAL"
             self._svc(pu, proc, "alarm", status)
             if status == "ok":
@@ -403,30 +411,30 @@ class MachineModel:
         msg = self.next_msg
         self.next_msg += 1
         self._alloc(pu, msg, len(data))
-        self.obs[pu.name].sends.append((self.t, msg, src[1], dst[0], dst[1], data.hex()))
+        pu.obs.sends.append((self.t, msg, src[1], dst[0], dst[1], data.hex()))
         return msg
 
     def _alloc(self, pu: _Pu, msg: int, n: int) -> None:
         pu.used += n + DESCRIPTOR
-        self.obs[pu.name].buffers.append(("alloc", self.t, msg))
+        pu.obs.buffers.append(("alloc", self.t, msg))
 
     def _free(self, pu: _Pu, held: tuple[int, int]) -> None:
         msg, n = held
         pu.used -= n + DESCRIPTOR
-        self.obs[pu.name].buffers.append(("free", self.t, msg))
+        pu.obs.buffers.append(("free", self.t, msg))
         if pu.backlog or pu.blocked:
             self._at(self.t, "retry", (pu,))
 
     def _deliver(self, pu: _Pu, proc: _Proc, msg: int, src: Addr, data: bytes) -> None:
         proc.queue.append((msg, src, data))
-        self.obs[pu.name].delivers.append((self.t, msg, proc.pid))
+        pu.obs.delivers.append((self.t, msg, proc.pid))
         if proc.state == WAIT and not proc.dead:
             self._activate(pu, proc, "message", msg)
 
     def _receive(self, pu: _Pu, proc: _Proc) -> Message:
         msg, src, data = proc.queue.popleft()
         proc.held = (msg, len(data))
-        self.obs[pu.name].receives.append((self.t, msg, proc.pid))
+        pu.obs.receives.append((self.t, msg, proc.pid))
         return Message(sender=src, data=data, msg=msg)  # register A
 
     def _start(self, line: _Line) -> None:
@@ -447,7 +455,7 @@ class MachineModel:
 
     def _land(self, line: _Line, dst: _Pu, f: _Flight) -> None:
         self._alloc(dst, f.msg, len(f.data))
-        self.obs[dst.name].links.append(("rx", self.t, f.msg, line.src))
+        dst.obs.links.append(("rx", self.t, f.msg, line.src))
         self._free(self.pus[line.src], (f.msg, f.src_size))
         self._deliver(dst, dst.procs[f.dst[1]], f.msg, f.src, f.data)
         line.wire = None
