@@ -19,11 +19,14 @@ FOUND_WITHIN = 60  # examples
 FEW_PROCESSES = 3
 
 
+@pytest.mark.parametrize("campaign_seed", [0, 1])
 @pytest.mark.parametrize("bug", sorted(BUGS))
-def test_a_small_budget_catches_the_planted_bug(monkeypatch: pytest.MonkeyPatch, bug: str) -> None:
+def test_a_small_budget_catches_the_planted_bug(
+    monkeypatch: pytest.MonkeyPatch, bug: str, campaign_seed: int
+) -> None:
     plant(monkeypatch, bug)
     # Without the reference model: the verifier's invariants alone must catch it.
-    result = run_campaign(CampaignConfig(examples=BUDGET, seed=0, model=False))
+    result = run_campaign(CampaignConfig(examples=BUDGET, seed=campaign_seed, model=False))
     failure = result.failure
     assert failure is not None, f"{bug} was not caught in {BUDGET} examples"
     assert BUGS[bug] in failure.failed, failure.reasons
