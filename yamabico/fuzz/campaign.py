@@ -410,8 +410,9 @@ def run_campaign(
                     result.found_at = result.examples
                 failure = outcome
                 break  # the machines after it are not drawn: they are not needed to fail
-            if len(passed) < PASSED_KEPT:
-                passed.add(scenario)
+            shrinking = result.found_at is not None
+            if (shrinking or MACHINES_PER_EXAMPLE > 1) and len(passed) < PASSED_KEPT:
+                passed.add(scenario)  # (while generating, only later machines could use it)
         # Steer towards the boundaries: full pools, long lines on the links.
         target(peak_pool, label="peak pool use")
         # Capped: three behind the wire is the corner; longer lines only cost time.
