@@ -84,17 +84,19 @@ def survey_records(
     heard: dict[tuple[str, int], set[tuple[str, int]]] = {}
     senders: dict[int, tuple[str, int]] = {}
     width, kind_of = rec.WIDTH, KIND
-    codes: set[int] = set()
+    waits = 0  # R_WAIT records: wait SVCs, all ok
+    present = [False] * len(width)  # record codes seen
     any_event = False
+    states = False
     for _seq, r in batches:
         i, end = 0, len(r)
         if end:
             any_event = True
         while i < end:
             code = r[i]
-            codes.add(code)
+            present[code] = True
             if code == 1:  # R_STATE: t pu pid from to cause msg
-                risk.add("legal-transitions")
+                states = True
                 pu, frm, to, cause = r[i + 2], r[i + 4], r[i + 5], r[i + 6]
                 if cause == "preempt":
                     seen.add("preemption")
@@ -116,9 +118,13 @@ def survey_records(
                         risk.update(("no-self-wake", "receiver-woken"))
                 elif to == WAIT:
                     risk.add("wait-by-svc")
-            elif code == 3:  # R_WAIT
-                statuses[OK] += 1
-                svcs["wait"] += 1
+            elif code == 9:  # R_MSG_DELIVER: nothing to count (checked first: it is common)
+                pass
+            elif code == 3:  # R_WAIT: counted at the end, in the order it first came
+                if not waits:
+                    statuses.setdefault(OK, 0)
+                    svcs.setdefault("wait", 0)
+                waits += 1
             elif code == 6:  # R_BUF_ALLOC: t pu buf size msg
                 pu = r[i + 2]
                 size = r[i + 4] + BUF_HEADER_BYTES
@@ -216,7 +222,12 @@ def survey_records(
             i += width[code]
     if any_event:
         risk.update(("log-complete", "seq-gap-free"))
-    kinds.update(kind_of[c] for c in codes)
+    if states:
+        risk.add("legal-transitions")
+    if waits:
+        statuses[OK] += waits
+        svcs["wait"] += waits
+    kinds.update(kind_of[c] for c, seen_code in enumerate(present) if seen_code)
     return out
 
 
