@@ -67,8 +67,10 @@ def machines(draw: st.DrawFn, config: GenConfig | None = None) -> FuzzScenario:
     decoded by :func:`yamabico.fuzz.blueprint.decode`.
     """
     cfg = config or GenConfig()
-    head = draw(st.binary(min_size=HEAD_BYTES, max_size=HEAD_BYTES))
-    wires = draw(st.binary(min_size=WIRE_BYTES * 6, max_size=WIRE_BYTES * 6))
+    fixed = HEAD_BYTES + WIRE_BYTES * 6 + JOB_BYTES * cfg.max_jobs
+    shape = draw(st.binary(min_size=fixed, max_size=fixed))
+    head, wires = shape[:HEAD_BYTES], shape[HEAD_BYTES : HEAD_BYTES + WIRE_BYTES * 6]
+    jobs = shape[HEAD_BYTES + WIRE_BYTES * 6 :]
     size = PROCESS_HEAD_BYTES + OP_BYTES * cfg.max_ops
     bodies = draw(
         st.lists(
@@ -77,7 +79,6 @@ def machines(draw: st.DrawFn, config: GenConfig | None = None) -> FuzzScenario:
             max_size=cfg.max_processes,
         )
     )
-    jobs = draw(st.binary(min_size=JOB_BYTES * cfg.max_jobs, max_size=JOB_BYTES * cfg.max_jobs))
     return decode(
         head,
         wires,
