@@ -62,9 +62,12 @@ def machines(draw: st.DrawFn, config: GenConfig | None = None) -> FuzzScenario:
     """A whole machine: PUs, links, processes with programs, and job commands.
 
     Discussion: every Hypothesis draw costs about as much as running a dozen
-    SVCs, so a machine is a handful of byte strings (one for the machine's
-    shape and features, one for its links, one per process, one for its jobs),
-    decoded by :func:`yamabico.fuzz.blueprint.decode`.
+    SVCs, so a machine is a few byte strings, decoded by
+    :func:`yamabico.fuzz.blueprint.decode`: one of a fixed size for the machine's
+    shape and features, its links and its jobs (three strings of old, one draw
+    now: a third cheaper to generate, docs/fuzzing.md), then one per process (a
+    list, so that the shrinker deletes a process; every body of a fixed-size
+    string for all of them would be drawn, used or not, and cost more).
     """
     cfg = config or GenConfig()
     fixed = HEAD_BYTES + WIRE_BYTES * 6 + JOB_BYTES * cfg.max_jobs
