@@ -65,7 +65,7 @@ def machines(draw: st.DrawFn, config: GenConfig | None = None) -> FuzzScenario:
     SVCs, so a machine is a few byte strings, decoded by
     :func:`yamabico.fuzz.blueprint.decode`: one of a fixed size for the machine's
     shape and features, its links and its jobs (three strings of old, one draw
-    now: a third cheaper to generate, docs/fuzzing.md), then one per process (a
+    now: a fifth cheaper to generate, docs/fuzzing.md), then one per process (a
     list, so that the shrinker deletes a process; every body of a fixed-size
     string for all of them would be drawn, used or not, and cost more).
     """
