@@ -62,18 +62,15 @@ def machines(draw: st.DrawFn, config: GenConfig | None = None) -> FuzzScenario:
     """A whole machine: PUs, links, processes with programs, and job commands.
 
     Discussion: every Hypothesis draw costs about as much as running a dozen
-    SVCs, so a machine is a few byte strings, decoded by
-    :func:`yamabico.fuzz.blueprint.decode`: one of a fixed size for the machine's
-    shape and features, its links and its jobs (three strings of old, one draw
-    now: a fifth cheaper to generate, docs/fuzzing.md), then one per process (a
-    list, so that the shrinker deletes a process; every body of a fixed-size
-    string for all of them would be drawn, used or not, and cost more).
+    SVCs, so a machine is a handful of byte strings (one for the machine's
+    shape and features, one for its links, one per process, one for its jobs),
+    decoded by :func:`yamabico.fuzz.blueprint.decode`. (The shape, links and jobs
+    as one string are cheaper to draw, but a campaign then ran bigger machines and
+    fewer of them a second: docs/fuzzing.md.)
     """
     cfg = config or GenConfig()
-    fixed = HEAD_BYTES + WIRE_BYTES * 6 + JOB_BYTES * cfg.max_jobs
-    shape = draw(st.binary(min_size=fixed, max_size=fixed))
-    head, wires = shape[:HEAD_BYTES], shape[HEAD_BYTES : HEAD_BYTES + WIRE_BYTES * 6]
-    jobs = shape[HEAD_BYTES + WIRE_BYTES * 6 :]
+    head = draw(st.binary(min_size=HEAD_BYTES, max_size=HEAD_BYTES))
+    wires = draw(st.binary(min_size=WIRE_BYTES * 6, max_size=WIRE_BYTES * 6))
     size = PROCESS_HEAD_BYTES + OP_BYTES * cfg.max_ops
     bodies = draw(
         st.lists(
@@ -82,6 +79,7 @@ def machines(draw: st.DrawFn, config: GenConfig | None = None) -> FuzzScenario:
             max_size=cfg.max_processes,
         )
     )
+    jobs = draw(st.binary(min_size=JOB_BYTES * cfg.max_jobs, max_size=JOB_BYTES * cfg.max_jobs))
     return decode(
         head,
         wires,
