@@ -26,6 +26,18 @@ in the *loaded* local modules into examples (a private mechanism, see
 :func:`_no_local_constants`), which would make ``yamabico fuzz`` and the same
 campaign under pytest, or after an unrelated edit, generate different machines.
 
+Machines per example: one Hypothesis example may hold :data:`MACHINES_PER_EXAMPLE`
+machines, drawn one at a time (``st.data()``) and run in order; a failing machine
+ends its example (nothing is drawn after it, so the choices alone say how many
+machines an example draws). ``--examples`` counts machines, ``found_at`` is the
+failing machine's rank, a slice of the ledger is the same 50 machines. It is 1:
+four per example cut Hypothesis's cost per machine by half (bench_fuzz), but
+``target()``'s hill climbing then changes one machine and shifts the choices of the
+ones after it, which are read as zeros: half a campaign's machines became trivial
+runs; with fixed-size draws they did not, but a planted bug was then missed at its
+seed (docs/fuzzing.md). While a failure shrinks, the machines that passed are
+remembered (a run is a pure function of its machine) and not run again.
+
 What is checked: the user's properties, if any (``--props``), and every invariant of
 the verifier except the rules about
 *programs* rather than the kernel (:data:`PROGRAM_RULES`): a generated program
@@ -45,6 +57,7 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, Final
 
 from hypothesis import HealthCheck, Phase, Verbosity, given, seed, settings, target
+from hypothesis import strategies as st
 from hypothesis.database import ExampleDatabase
 
 from yamabico.fuzz.budget import BudgetSink, RunDidNotEnd, watchdog
@@ -76,6 +89,9 @@ KERNEL_INVARIANTS: Final = tuple(i for i in IDS if i not in PROGRAM_RULES)
 KERNEL_ERROR: Final = "kernel-error"  # the kernel raised: "a kernel bug stops the run loudly"
 MODEL_AGREEMENT: Final = "model-agreement"  # a run differs from the reference model
 DEFAULT_MAX_EVENTS: Final = 5000  # a run's event budget
+#: Machines one Hypothesis example holds (see "Machines per example" above).
+MACHINES_PER_EXAMPLE: Final = 1
+PASSED_KEPT: Final = 4096  # passing machines remembered while a failure shrinks
 RUN_ENDS: Final = "run-ends"  # the run exceeded its event budget or memory bound: a livelock?
 HELD_ENOUGH: Final = 4  # messages in one link direction: the target stops pushing there
 WATCHDOG_S: Final = 20.0  # [s] of CPU, for a loop that emits no events (never in a sane run)
@@ -320,6 +336,10 @@ def run_campaign(
     campaign then depends on what the folder holds, not on its seed alone.
     """
     phases = (Phase.generate, Phase.target, Phase.shrink)
+    strategy = machines(config.gen)
+    # Machines that passed (a run is a pure function of its machine): while a failure
+    # shrinks, the machines of its example before the failing one are mostly unchanged.
+    passed: set[FuzzScenario] = set()
     coverage = Coverage()
     result = CampaignResult(config, 0, 0.0, coverage)
     start = time.perf_counter()
@@ -343,7 +363,7 @@ def run_campaign(
     # @settings outside @seed: @seed sets database=None on the settings it finds.
     @settings(
         settings.get_profile("default"),  # not whatever profile a test suite loaded
-        max_examples=config.examples,
+        max_examples=-(-config.examples // MACHINES_PER_EXAMPLE),
         database=database,
         deadline=None,
         derandomize=False,
@@ -354,35 +374,53 @@ def run_campaign(
         print_blob=False,
     )
     @seed(config.seed)
-    @given(machines(config.gen))
-    def campaign(scenario: FuzzScenario) -> None:
-        scenario = dataclasses.replace(scenario, max_events=config.max_events)
-        outcome = run_example(
-            scenario,
-            max_events=config.max_events,
-            invariants=config.invariants,
-            model=config.model,
-            props=config.props,
-        )
-        if outcome.batches is not None:
-            seen = survey_records(scenario, outcome.batches)
-        else:
-            seen = survey(scenario, outcome.events)
-        # Steer towards the boundaries: full pools, long lines on the links.
-        target(seen.peak_pool, label="peak pool use")
-        # Capped: three behind the wire is the corner; longer lines only cost time.
-        target(float(min(seen.most_held, HELD_ENOUGH)), label="messages held in a link")
+    @given(st.data())
+    def campaign(data: st.DataObject) -> None:
+        peak_pool, most_held = 0.0, 0
+        failure: Outcome | None = None
         if result.found_at is None:
-            result.examples += 1
-            coverage.add(outcome.events, seen)
-        else:
-            result.shrinks += 1
-        if not outcome.ok:
+            passed.clear()  # only the failing example's own machines are worth keeping
+        for _ in range(MACHINES_PER_EXAMPLE):
+            scenario = data.draw(strategy)
+            if result.found_at is None and result.examples >= config.examples:
+                continue  # the last example holds more machines than the budget needs
+            scenario = dataclasses.replace(scenario, max_events=config.max_events)
+            if result.found_at is not None and scenario in passed:
+                continue  # shrinking: a machine before the failing one, unchanged, passes
+            outcome = run_example(
+                scenario,
+                max_events=config.max_events,
+                invariants=config.invariants,
+                model=config.model,
+                props=config.props,
+            )
+            if outcome.batches is not None:
+                seen = survey_records(scenario, outcome.batches)
+            else:
+                seen = survey(scenario, outcome.events)
+            peak_pool = max(peak_pool, seen.peak_pool)
+            most_held = max(most_held, seen.most_held)
             if result.found_at is None:
-                result.found_at = result.examples
-            result.failure = outcome  # Hypothesis replays the smallest one last
+                result.examples += 1
+                coverage.add(outcome.events, seen)
+            else:
+                result.shrinks += 1
+            if not outcome.ok:
+                if result.found_at is None:
+                    result.found_at = result.examples
+                failure = outcome
+                break  # the machines after it are not drawn: they are not needed to fail
+            shrinking = result.found_at is not None
+            if (shrinking or MACHINES_PER_EXAMPLE > 1) and len(passed) < PASSED_KEPT:
+                passed.add(scenario)  # (while generating, only later machines could use it)
+        # Steer towards the boundaries: full pools, long lines on the links.
+        target(peak_pool, label="peak pool use")
+        # Capped: three behind the wire is the corner; longer lines only cost time.
+        target(float(min(most_held, HELD_ENOUGH)), label="messages held in a link")
+        if failure is not None:
+            result.failure = failure  # Hypothesis replays the smallest one last
         progress()
-        if not outcome.ok:
+        if failure is not None:
             raise _Found
 
     with _no_local_constants(), contextlib.suppress(_Found):

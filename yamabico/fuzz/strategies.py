@@ -64,7 +64,9 @@ def machines(draw: st.DrawFn, config: GenConfig | None = None) -> FuzzScenario:
     Discussion: every Hypothesis draw costs about as much as running a dozen
     SVCs, so a machine is a handful of byte strings (one for the machine's
     shape and features, one for its links, one per process, one for its jobs),
-    decoded by :func:`yamabico.fuzz.blueprint.decode`.
+    decoded by :func:`yamabico.fuzz.blueprint.decode`. (The shape, links and jobs
+    as one string are cheaper to draw, but a campaign then ran bigger machines and
+    fewer of them a second: docs/fuzzing.md.)
     """
     cfg = config or GenConfig()
     head = draw(st.binary(min_size=HEAD_BYTES, max_size=HEAD_BYTES))
