@@ -13,7 +13,10 @@ the timing open, a machine with a *chooser* asks it instead of deciding:
 
 Option 0 of every choice is today's choice, so a machine without a chooser, or with
 :class:`DefaultChooser`, gives the same events byte for byte. The default machine
-never enters :func:`choice_loop`: the seam costs nothing on the usual path.
+never enters :func:`choice_loop`: the seam costs nothing on the usual path. A machine
+with a chooser runs the fast path where no choice is possible
+(``kernel/choicefast.py``); :func:`choice_loop` is the general loop it is held to
+(``Machine(fast=False)``).
 """
 
 from __future__ import annotations

@@ -10,9 +10,9 @@ come first (``kernel/burst.py``); every other action is called as in the plain
 loop. The checks before each pop (a stop, ``max_events``, the duration) and the
 flush after each action are the plain loop's.
 
-A chooser (a choice at each tie of the heap between actions due at the same
-instant) would be asked where the heap's head is compared with the end of a busy
-period: run-ahead happens only when there is no tie, so no choice is lost.
+A machine with a chooser runs this loop's twin, ``choicefast.choice_fast_loop``:
+the same dispatch, a choice asked at each tie of the heap between PUs, and bursts
+that run ahead only to a busy end before the heap's head (a tie is a choice).
 """
 
 from __future__ import annotations
