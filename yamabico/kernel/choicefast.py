@@ -60,9 +60,10 @@ def pick(
     """
     size = len(heap)
     if (size < 2 or heap[1][0] != t_us) and (size < 3 or heap[2][0] != t_us):
-        # the common case: one other entry is due, the head
-        key = _touch(first, busy_done)
-        other = _touch(heap[0], busy_done)
+        # the common case: one other entry is due, the head (busy ends written out)
+        key = str(first[3][0].ctx.pu) if first[2] is busy_done else _touch(first, busy_done)
+        head = heap[0]
+        other = str(head[3][0].ctx.pu) if head[2] is busy_done else _touch(head, busy_done)
         if key == other:
             return first
         options = (key, other)
