@@ -27,6 +27,7 @@ from yamabico.kernel import SVC, Choice, Context, Machine, Send, Wait, burst, ch
 from yamabico.kernel.choice import ScheduleChooser
 from yamabico.sim.build import build
 from yamabico.sim.builtins import load
+from yamabico.sim.scenario import load_text
 
 from .test_fast_path import _Batches, final_state
 
@@ -178,6 +179,42 @@ def test_a_scenario_explored_asks_the_same_choices() -> None:
         runs.append((final_state(m), chooser.asked, sink.batches))
     assert runs[0] == runs[1]
     assert runs[0][1]
+
+
+FAULTY = """
+[links.brain-sonar]
+per_msg_us = [400, 600]
+
+[faults.sonar]
+no_echo = 0.3
+
+[faults.links.brain-sonar]
+stall_us = 900
+p = 0.2
+
+[faults.processes.FLW]
+svc = 40
+p = 0.5
+"""
+
+
+@pytest.mark.parametrize("seed", [1, 2])
+def test_the_maze_with_declared_faults_asks_the_same_choices(seed: int) -> None:
+    """Latency ranges, stalls, lost echoes and a crash: every kind of choice point."""
+    text = load("maze").text.replace("duration_s = 900", "duration_s = 2")
+    scenario = load_text(text + FAULTY, "faulty.toml")
+    runs = []
+    for fast in (True, False):
+        chooser = _Recording(_random(seed))
+        sink = _Batches()
+        m = build(scenario, 0, sink=sink, chooser=chooser).machine
+        m.fast = fast
+        chooser.machine = m
+        m.run(2_000_000)
+        runs.append((final_state(m), chooser.asked, sink.batches))
+    assert runs[0] == runs[1]
+    kinds = {c.kind for c, *_ in runs[0][1]}
+    assert {"latency", "fault"} <= kinds
 
 
 def test_run_ahead_across_a_tie_is_caught(monkeypatch: pytest.MonkeyPatch) -> None:
