@@ -3,7 +3,7 @@
 The file is recorded with McapWriter from a synthetic mix of events. Measured:
 
 * ``mcap iter_messages``: ``make_reader(f).iter_messages()`` (its default, log-time
-  order), only iterating, no decoding: the baseline of issue 4's goal;
+  order), only iterating, no decoding: the baseline of the verifier's goal;
 * ``mcap iter_messages(log_time_order=False)``: the mcap reader's fastest mode;
 * ``open_log(path).events()``: iterating *and* decoding and validating every event.
 

@@ -3,7 +3,7 @@
 Both write N messages to /rcs/events with the same chunk size and zstd. The raw
 Writer gets N payloads already encoded (the same bytes McapWriter will produce)
 and their times; McapWriter gets the event objects and encodes them itself.
-Goal (issue 2): McapWriter at >= 0.7x the raw Writer's messages per second.
+Goal: McapWriter at >= 0.7x the raw Writer's messages per second.
 
     python bench/bench_record.py [--events 200000] [--repeat 3]   (wall and CPU time)
 """

@@ -6,14 +6,14 @@ for about ``--events`` events. Measured, each as a command run from the shell
 (process start-up included), best of ``--repeat``:
 
 * ``rerun mcap convert LOG -o X.rrd``: Rerun's own MCAP import, which only
-  copies the raw messages into a recording (the baseline of issue 5's goal);
+  copies the raw messages into a recording (the baseline of the replay's goal);
 * ``yamabico replay LOG --save X.rrd``: the whole replay, audit included;
 * ``yamabico replay LOG --save X.rrd --no-verify``: the replay without the audit;
 * reading alone: ``open_log(LOG).events()`` in this process;
 * the replay's second process alone (``python -m yamabico.replay.worker audit``:
   the verifier's report and the graph, from its own read of the log).
 
-Goal (issue 5): the replay takes no more than 3x the conversion. Each line
+Goal: the replay takes no more than 3x the conversion. Each line
 also gives the processor time of the best run (user + system, every process of
 the command): the replay runs the audit in a second process, so on two idle
 cores its wall time is well under its processor time, and a wall time near the

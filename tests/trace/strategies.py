@@ -88,7 +88,7 @@ def renumber(events: list[Event]) -> list[Event]:
 def ping_pong(rounds: int = 3, *, run_end: bool = True) -> list[Event]:
     """A small plausible run: WALW on ``brain`` sends start to FLW on ``legs`` and back.
 
-    Hand-built from the trace contract (issue 2), not by the kernel.
+    Hand-built from the trace contract (docs/trace-format.md), not by the kernel.
     """
     out: list[Event] = [
         ev.Proc(

@@ -1,4 +1,4 @@
-"""McapWriter: the MCAP layout of issue 2 section 3, checked with the plain ``mcap`` reader."""
+"""McapWriter: the MCAP layout of docs/trace-format.md, checked with the plain ``mcap`` reader."""
 
 from __future__ import annotations
 

@@ -50,7 +50,7 @@ def _kind(ev: Event) -> str:
 
 
 class Checker:
-    """Checks every invariant of issue 4 over a stream of events, in one pass."""
+    """Checks every invariant (``docs/invariants.md``) over a stream of events, in one pass."""
 
     def __init__(self, *, window_ms: int = 1000) -> None:
         if window_ms < 1:

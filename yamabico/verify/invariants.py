@@ -1,4 +1,4 @@
-"""The invariant ids the verifier checks, pinned by issue 4, in report order.
+"""The invariant ids the verifier checks, pinned (a report's ids never change), in report order.
 
 Each id is documented in ``docs/invariants.md`` with the paper's sentence it
 comes from and every interpretation the checker makes.
