@@ -155,4 +155,45 @@ def test_each_exploration_has_its_row_in_the_seed_ledger(
     assert [(r.verdict, r.failed, r.counterexample) for r in failed] == [
         ("fail", "fault", summary["counterexample"]["log"])
     ]
-    assert all(r.unit == "dfs" for r in rows)
+    assert all(r.unit == "dfs seed 0" for r in rows)
+
+
+def test_resume_runs_nothing_where_the_ledger_says_the_exploration_passed(
+    planted: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from yamabico.fleet.ledger import Ledger
+
+    out_dir = tmp_path / "ce"
+    base = ["explore", str(planted), "--out", str(out_dir), "--json", "--resume"]
+    code, out, _ = run_main([*base, "--max-deviations", "1"], capsys)
+    first = json.loads(out)  # nothing in the ledger yet: it runs
+    assert code == 0 and first["runs"] > 1 and "resumed" not in first
+    code, out, _ = run_main([*base, "--max-deviations", "1"], capsys)
+    again = json.loads(out)
+    assert code == 0 and again["resumed"] is True  # it passed before: nothing run
+    assert (again["runs"], again["unit"], again["verdict"]) == (first["runs"], "dfs seed 0", "pass")
+    text = [a for a in base if a != "--json"]
+    code, out, _ = run_main([*text, "--max-deviations", "1"], capsys)
+    assert code == 0 and out.startswith("already explored: dfs seed 0 passed ")
+    # Another seed is another exploration, and another bound another configuration.
+    code, out, _ = run_main([*base, "--max-deviations", "1", "--seed", "1"], capsys)
+    assert code == 0 and "resumed" not in json.loads(out)
+    # A failure is never skipped: it runs again, fails again and writes its counterexample.
+    for extra in ([], ["--force"]):  # the second time over its own counterexample
+        code, out, _ = run_main([*base, "--max-deviations", "2", *extra], capsys)
+        assert code == 1 and "resumed" not in json.loads(out)
+        assert Path(json.loads(out)["counterexample"]["log"]).is_file()
+    with Ledger(first["ledger"], create=False) as ledger:
+        units = sorted((r.unit, r.verdict) for r in ledger.rows())
+    assert units == [("dfs seed 0", "fail"), ("dfs seed 0", "pass"), ("dfs seed 1", "pass")]
+
+
+def test_resume_refuses_a_ledger_that_is_not_one(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    bogus = tmp_path / "notes.sqlite"
+    bogus.write_text("not a database\n", encoding="utf-8")
+    args = ["explore", "relay", "--resume", "--ledger", str(bogus), "--out", str(tmp_path)]
+    code, out, err = run_main(args, capsys)
+    assert (code, out) == (2, "") and err.startswith("error: ") and err.count("\n") == 1
+    assert bogus.read_text(encoding="utf-8") == "not a database\n"  # never written over

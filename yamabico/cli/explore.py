@@ -24,6 +24,8 @@ from yamabico.errors import YamabicoError
 
 EXIT_OK = 0
 EXIT_FAILED = 1
+#: The explorations' name in the seed ledger.
+COMMAND = "explore"
 _REPLAYS = (
     "{} replays a schedule ([explore] schedule): explore the scenario it came "
     "from, or remove the [explore] table"
@@ -128,6 +130,12 @@ def _summary(stats: Any, strategy: str, limits: Any) -> dict[str, Any]:
     default=None,
     help="The seed ledger this exploration appends to (default: OUT/ledger.sqlite).",
 )
+@click.option(
+    "--resume",
+    is_flag=True,
+    help="Run nothing if the ledger says this exploration passed, with this configuration "
+    "and code.",
+)
 @click.option("--keep-going", is_flag=True, help="Do not stop at the first failure.")
 @click.option("--force", is_flag=True, help="Replace an existing counterexample file.")
 @click.option("--json", "as_json", is_flag=True, help="Print the summary as JSON.")
@@ -145,6 +153,7 @@ def explore_cmd(
     out_dir: str,
     props_files: tuple[Path, ...],
     ledger_path: Path | None,
+    resume: bool,
     keep_going: bool,
     force: bool,
     as_json: bool,
@@ -164,6 +173,7 @@ def explore_cmd(
       yamabico explore maze --props walw.props --strategy pct --max-runs 20
       yamabico explore relay --max-deviations 3 --workers 2
       yamabico explore relay --max-deviations 3 --cluster tcp://10.0.0.5:8786
+      for s in 1 2 3; do yamabico explore maze --strategy random --seed $s --resume; done
     """
     from yamabico.explore import Limits, dfs, sample, shrink
     from yamabico.explore.scenario import scenario_target, write_counterexample
@@ -190,6 +200,14 @@ def explore_cmd(
             raise YamabicoError(_REPLAYS.format(scenario))
         target = scenario_target(loaded, seed, duration_us, props)
     limits = Limits(max_deviations, max_runs, time_limit, keep_going)
+    ledger_file = ledger_path if ledger_path is not None else Path(out_dir) / LEDGER_NAME
+    text = fuzz_text if fuzz_text is not None else loaded.text
+    key = _ledger_key(text, props_files, limits, duration_us, strategy=strategy, seed=seed)
+    if resume:
+        before = _passed_before(ledger_file, key)
+        if before is not None:
+            _report_resumed(before, ledger_file, as_json=as_json, quiet=quiet)
+            raise click.exceptions.Exit(EXIT_OK)
     with open_engine(workers, cluster=cluster) as engine:
         if strategy == "dfs":
             stats = dfs(target, limits, engine=engine)
@@ -220,15 +238,7 @@ def explore_cmd(
             "shrink_runs": tries,
             "points": [best.labels[i] for i, _ in best.deviations],
         }
-    ledger_file = ledger_path if ledger_path is not None else Path(out_dir) / LEDGER_NAME
-    _record(
-        ledger_file,
-        summary,
-        strategy=strategy,
-        seed=seed,
-        config=(fuzz_text if fuzz_text is not None else loaded.text, props_files, limits,
-                duration_us),
-    )  # fmt: skip
+    _record(ledger_file, summary, key)
     summary["ledger"] = str(ledger_file)
     if as_json:
         json.dump(summary, sys.stdout, indent=2)
@@ -253,33 +263,71 @@ def explore_cmd(
     raise click.exceptions.Exit(EXIT_OK)
 
 
-def _record(
-    ledger_file: Path, summary: dict[str, Any], *, strategy: str, seed: int, config: tuple[Any, ...]
-) -> None:
-    """The exploration's row in the seed ledger (docs/fleet.md): one row a run of explore.
+def _ledger_key(
+    text: str,
+    props_files: tuple[Path, ...],
+    limits: Any,
+    duration_us: int | None,
+    *,
+    strategy: str,
+    seed: int,
+) -> tuple[str, str]:
+    """The exploration's (configuration hash, unit) in the seed ledger (docs/fleet.md).
 
     The configuration hash covers what shapes the runs but the seed: the scenario's
     text, the properties' texts, the limits and the duration; the unit is what
-    ``--strategy`` and ``--seed`` choose, so the same exploration gives the same row.
+    ``--strategy`` and ``--seed`` choose (the seed draws a sampled run's choices and
+    seeds the scenario itself, a dfs's too), so the same exploration gives the same row.
     """
-    from yamabico.fleet.ledger import FAIL, PASS, Ledger, Row, source_commit
-
-    text, props_files, limits, duration_us = config
     h = hashlib.sha256()
     for part in (text, *(f.read_text(encoding="utf-8") for f in props_files)):
         h.update(part.encode())
         h.update(b"\0")
     h.update(repr((limits, duration_us)).encode())
+    return h.hexdigest()[:16], f"{strategy} seed {seed}"
+
+
+def _passed_before(ledger_file: Path, key: tuple[str, str]) -> Any:
+    """The ledger's row of this exploration when it passed on this code, else None."""
+    from yamabico.fleet.ledger import PASS, Ledger, source_commit
+
+    if not ledger_file.is_file():
+        return None
+    wanted = (COMMAND, *key, source_commit(), PASS)
+    with Ledger(ledger_file, create=False) as ledger:
+        for row in ledger.rows():
+            if (row.command, row.config_hash, row.unit, row.commit_id, row.verdict) == wanted:
+                return row
+    return None
+
+
+def _report_resumed(row: Any, ledger_file: Path, *, as_json: bool, quiet: bool) -> None:
+    if as_json:
+        obj = {"resumed": True, "unit": row.unit, "runs": row.runs, "verdict": row.verdict,
+               "ledger": str(ledger_file)}  # fmt: skip
+        json.dump(obj, sys.stdout, indent=2)
+        sys.stdout.write("\n")
+    elif not quiet:
+        click.echo(
+            f"already explored: {row.unit} passed {row.runs} runs on this code and "
+            f"configuration ({ledger_file}); nothing run (leave out --resume to run it again)"
+        )
+
+
+def _record(ledger_file: Path, summary: dict[str, Any], key: tuple[str, str]) -> None:
+    """The exploration's row in the seed ledger: one row a run of explore."""
+    from yamabico.fleet.ledger import FAIL, PASS, Ledger, Row, source_commit
+
     ce = summary.get("counterexample")
     ledger_file.parent.mkdir(parents=True, exist_ok=True)
     with Ledger(ledger_file) as ledger:
         ledger.record(
             Row(
-                command="explore",
-                config_hash=h.hexdigest()[:16],
+                command=COMMAND,
+                config_hash=key[0],
                 commit_id=source_commit(),
                 position=0,
-                unit=strategy if strategy == "dfs" else f"{strategy} seed {seed}",
+                unit=key[1],
                 runs=summary["runs"],
                 verdict=PASS if ce is None else FAIL,
                 failed="" if ce is None else ",".join(ce["failed"]),
