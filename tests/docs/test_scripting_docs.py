@@ -104,6 +104,13 @@ def outputs(
         ],
         "scenarios --check FILE": [run_json(["scenarios", "--check", str(scenario)], capsys)],
     }
+    props = tmp_path / "quiet.props"
+    props.write_text('globally:\n  no msg_send {src_name = "LOCAL" and key = 0}\n')
+    explored = tmp_path / "x"
+    got["explore"] = [
+        run_json(["explore", "relay", "--out", str(explored)], capsys),
+        run_json(["explore", "relay", "--props", str(props), "--out", str(explored)], capsys),
+    ]
     clean = run_json(["fuzz", "--examples", "5", "--out", str(tmp_path / "f")], capsys)
     plant(monkeypatch, "buffer-not-freed")
     failed = run_json(["fuzz", "--examples", "200", "--out", str(tmp_path / "f")], capsys)
@@ -120,6 +127,7 @@ def test_every_json_shape_on_the_page_is_what_the_command_prints(
     assert set(docs) == set(got)  # every command with --json has its section
     assert got["fuzz"][1]["failure"] is not None  # both cases really ran
     assert got["reproduce"][1]["divergence"] is not None
+    assert got["explore"][1]["counterexample"] is not None
     for command, objects in got.items():
         for obj in objects:
             assert problems(docs[command], obj) == [], command

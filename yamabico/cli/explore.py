@@ -77,6 +77,7 @@ def _summary(stats: Any, strategy: str, limits: Any) -> dict[str, Any]:
             label: {"met": n, "deviated": stats.deviated.get(label, 0)}
             for label, n in sorted(stats.points.items())
         },
+        "counterexample": None,  # the shrunk failure, when a run failed
     }
 
 
@@ -241,8 +242,7 @@ def explore_cmd(
     _record(ledger_file, summary, key)
     summary["ledger"] = str(ledger_file)
     if as_json:
-        json.dump(summary, sys.stdout, indent=2)
-        sys.stdout.write("\n")
+        sys.stdout.write(json.dumps(summary) + "\n")  # one object on one line
     elif not quiet:
         _print(summary)
     if files is not None:
@@ -305,8 +305,7 @@ def _report_resumed(row: Any, ledger_file: Path, *, as_json: bool, quiet: bool) 
     if as_json:
         obj = {"resumed": True, "unit": row.unit, "runs": row.runs, "verdict": row.verdict,
                "ledger": str(ledger_file)}  # fmt: skip
-        json.dump(obj, sys.stdout, indent=2)
-        sys.stdout.write("\n")
+        sys.stdout.write(json.dumps(obj) + "\n")
     elif not quiet:
         click.echo(
             f"already explored: {row.unit} passed {row.runs} runs on this code and "
