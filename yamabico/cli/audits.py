@@ -80,14 +80,7 @@ def audit_each(
         return
     bar: Progress | None = None
     if show_bar:
-        bar = Progress(
-            TextColumn("{task.description}"),
-            BarColumn(),
-            TextColumn("{task.completed:,.0f} events"),
-            TimeElapsedColumn(),
-            console=err,
-            transient=True,
-        )
+        bar = events_bar(err)
         bar.start()
     try:
         for path in logs:
@@ -108,6 +101,19 @@ def audit_each(
     finally:
         if bar is not None:
             bar.stop()
+
+
+def events_bar(err: Console, *, disable: bool = False) -> Progress:
+    """The bar of a log's audit: its path, and the events read so far."""
+    return Progress(
+        TextColumn("{task.description}"),
+        BarColumn(),
+        TextColumn("{task.completed:,.0f} events"),
+        TimeElapsedColumn(),
+        console=err,
+        transient=True,
+        disable=disable,
+    )
 
 
 class JsonStream:

@@ -18,7 +18,7 @@ from typing import Any
 
 import click
 
-from yamabico.cli.options import cluster_option, quiet_option, workers_option
+from yamabico.cli.options import cluster_option, ledger_option, quiet_option, workers_option
 from yamabico.cli.record import _fuzz_scenario_text
 from yamabico.errors import YamabicoError
 
@@ -124,13 +124,7 @@ def _summary(stats: Any, strategy: str, limits: Any) -> dict[str, Any]:
     type=click.Path(exists=True, dir_okay=False, path_type=Path),
     help="A property file (docs/properties.md) checked on every run; may repeat.",
 )
-@click.option(
-    "--ledger",
-    "ledger_path",
-    type=click.Path(dir_okay=False, path_type=Path),
-    default=None,
-    help="The seed ledger this exploration appends to (default: OUT/ledger.sqlite).",
-)
+@ledger_option
 @click.option(
     "--resume",
     is_flag=True,

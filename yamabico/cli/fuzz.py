@@ -17,7 +17,13 @@ import click
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
-from yamabico.cli.options import cluster_option, json_option, quiet_option, workers_option
+from yamabico.cli.options import (
+    cluster_option,
+    json_option,
+    ledger_option,
+    quiet_option,
+    workers_option,
+)
 from yamabico.cli.textout import count, echo_json, stdout_is_terminal
 from yamabico.errors import YamabicoError
 from yamabico.trace.events import KINDS
@@ -172,13 +178,7 @@ def _check_out_dir(folder: Path) -> None:
 )
 @workers_option
 @cluster_option
-@click.option(
-    "--ledger",
-    "ledger_path",
-    type=click.Path(dir_okay=False, path_type=Path),
-    default=None,
-    help="The seed ledger this campaign appends to (default: OUT/ledger.sqlite).",
-)
+@ledger_option
 @click.option(
     "--resume",
     is_flag=True,

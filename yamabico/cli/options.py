@@ -1,9 +1,10 @@
 """The options every command spells and means the same way: ``-q/--quiet``, ``--json``,
-``--force``."""
+``--force``, and the fleet's ``--workers``, ``--cluster`` and ``--ledger``."""
 
 from __future__ import annotations
 
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any, TypeVar
 
 import click
@@ -50,4 +51,15 @@ def cluster_option(f: F) -> F:
         metavar="ADDRESS",
         default=None,
         help="Run on a Dask cluster: a scheduler's tcp://HOST:PORT, or local[:N] (docs/fleet.md).",
+    )(f)
+
+
+def ledger_option(f: F) -> F:
+    """``--ledger PATH``: the seed ledger a campaign appends to (docs/fleet.md)."""
+    return click.option(
+        "--ledger",
+        "ledger_path",
+        type=click.Path(dir_okay=False, path_type=Path),
+        default=None,
+        help="The seed ledger this run appends to (default: OUT/ledger.sqlite).",
     )(f)

@@ -20,10 +20,10 @@ from typing import TYPE_CHECKING, Any
 import click
 from rich.console import Console
 from rich.markup import escape
-from rich.progress import BarColumn, Progress, TaskID, TextColumn, TimeElapsedColumn
+from rich.progress import TaskID
 from rich.table import Table
 
-from yamabico.cli.audits import JsonStream, audit_each, audit_path
+from yamabico.cli.audits import JsonStream, audit_each, audit_path, events_bar
 from yamabico.cli.options import (
     cluster_option,
     force_option,
@@ -325,15 +325,7 @@ def _verify_with_props(
 
     err = Console(stderr=True)
     pairs: list[tuple[Report, PropsReport]] = []
-    with Progress(
-        TextColumn("{task.description}"),
-        BarColumn(),
-        TextColumn("{task.completed:,.0f} events"),
-        TimeElapsedColumn(),
-        console=err,
-        transient=True,
-        disable=quiet or not err.is_terminal,
-    ) as bar:
+    with events_bar(err, disable=quiet or not err.is_terminal) as bar:
         for path in logs:
             task = bar.add_task(escape(str(path)), total=None)
 
