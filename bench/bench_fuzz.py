@@ -31,7 +31,7 @@ from hypothesis import HealthCheck, Phase, given, seed, settings
 from hypothesis import strategies as st
 
 from yamabico.fuzz.budget import BudgetSink
-from yamabico.fuzz.campaign import MACHINES_PER_EXAMPLE, CampaignConfig, audit, run_campaign
+from yamabico.fuzz.campaign import CampaignConfig, audit, run_campaign
 from yamabico.fuzz.observed import observe_machine, observe_records
 from yamabico.fuzz.scenario import FuzzScenario, build_machine
 from yamabico.fuzz.situations import survey
@@ -50,14 +50,14 @@ def gen_config(ops: int) -> GenConfig:
 def generate(
     config: GenConfig, examples: int, seed_: int
 ) -> tuple[list[FuzzScenario], float, float]:
-    """The machines the campaign generates (as many per Hypothesis example as it draws),
-    and the (wall, cpu) time Hypothesis takes."""
+    """The machines the campaign generates (one per Hypothesis example), and the (wall,
+    cpu) time Hypothesis takes."""
     out: list[FuzzScenario] = []
     strategy = machines(config)
 
     @seed(seed_)
     @settings(
-        max_examples=-(-examples // MACHINES_PER_EXAMPLE),
+        max_examples=examples,
         database=None,
         deadline=None,
         phases=(Phase.generate,),
@@ -65,8 +65,7 @@ def generate(
     )
     @given(st.data())
     def collect(data: st.DataObject) -> None:
-        for _ in range(MACHINES_PER_EXAMPLE):
-            out.append(data.draw(strategy))
+        out.append(data.draw(strategy))
 
     t0, c0 = time.perf_counter(), time.process_time()
     collect()
@@ -139,7 +138,7 @@ def main() -> None:
         "(about 1.3 s on an unshared modern core)"
     )
     print(
-        f"  {MACHINES_PER_EXAMPLE} machines per Hypothesis example; the parts' machines: "
+        "  one machine per Hypothesis example; the parts' machines: "
         f"{n_pus / len(scenarios):.1f} PUs, {n_procs / len(scenarios):.1f} "
         f"processes, {n_ops / n_procs:.0f} instructions and {n_svcs / n_procs:.0f} SVCs "
         f"run per program, {n_events / len(runs):.0f} events per run"

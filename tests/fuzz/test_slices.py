@@ -12,7 +12,6 @@ from tests.fuzz.helpers import plant
 from yamabico.cli.fuzz import result_obj
 from yamabico.fleet import ProcessEngine, SerialEngine
 from yamabico.fuzz.campaign import (
-    MACHINES_PER_EXAMPLE,
     CampaignConfig,
     CampaignResult,
     run_campaign,
@@ -90,15 +89,14 @@ def test_a_failure_saved_in_the_shared_examples_folder_is_replayed_first_by_anot
     config = CampaignConfig(examples=SLICE_EXAMPLES, seed=0)
     with SerialEngine() as engine:
         found, _ = run_slices(config, engine, examples_db=(str(shared),))
-    assert found.failure is not None and (found.found_at or 0) > MACHINES_PER_EXAMPLE
+    assert found.failure is not None and (found.found_at or 0) > 1
     assert any(shared.rglob("*"))  # the worker's failure is in the shared folder
-    # Another worker, another seed: the saved failure is its first example (one
-    # Hypothesis example: up to MACHINES_PER_EXAMPLE machines).
+    # Another worker, another seed: the saved failure is its first example.
     other = CampaignConfig(examples=SLICE_EXAMPLES, seed=12345)
     with SerialEngine() as engine:
         again, _ = run_slices(other, engine, examples_db=(str(shared),))
-    assert again.found_at is not None and again.found_at <= MACHINES_PER_EXAMPLE
+    assert again.found_at == 1
     assert again.failure is not None and again.failure.failed == found.failure.failed
     # Without the folder, the same seed has to find it on its own.
     alone = run_campaign(other)
-    assert alone.found_at is not None and alone.found_at > MACHINES_PER_EXAMPLE
+    assert alone.found_at is not None and alone.found_at > 1

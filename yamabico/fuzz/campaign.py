@@ -26,17 +26,15 @@ in the *loaded* local modules into examples (a private mechanism, see
 :func:`_no_local_constants`), which would make ``yamabico fuzz`` and the same
 campaign under pytest, or after an unrelated edit, generate different machines.
 
-Machines per example: one Hypothesis example may hold :data:`MACHINES_PER_EXAMPLE`
-machines, drawn one at a time (``st.data()``) and run in order; a failing machine
-ends its example (nothing is drawn after it, so the choices alone say how many
-machines an example draws). ``--examples`` counts machines, ``found_at`` is the
-failing machine's rank, a slice of the ledger is the same 50 machines. It is 1:
-four per example cut Hypothesis's cost per machine by half (bench_fuzz), but
-``target()``'s hill climbing then changes one machine and shifts the choices of the
-ones after it, which are read as zeros: half a campaign's machines became trivial
-runs; with fixed-size draws they did not, but a planted bug was then missed at its
-seed (docs/fuzzing.md). While a failure shrinks, the machines that passed are
-remembered (a run is a pure function of its machine) and not run again.
+One machine per Hypothesis example: ``--examples`` counts machines, ``found_at``
+is the failing machine's rank, a slice of the ledger is the same 50 machines.
+Four per example were tried and cut Hypothesis's cost per machine by half
+(bench_fuzz), but ``target()``'s hill climbing then changes one machine and shifts
+the choices of the ones after it, which are read as zeros: half a campaign's
+machines became trivial runs; with fixed-size draws they did not, but a planted bug
+was then missed at its seed (docs/fuzzing.md). While a failure shrinks, the
+machines that passed are remembered (a run is a pure function of its machine) and
+not run again.
 
 What is checked: the user's properties, if any (``--props``), and every invariant of
 the verifier except the rules about
@@ -89,8 +87,6 @@ KERNEL_INVARIANTS: Final = tuple(i for i in IDS if i not in PROGRAM_RULES)
 KERNEL_ERROR: Final = "kernel-error"  # the kernel raised: "a kernel bug stops the run loudly"
 MODEL_AGREEMENT: Final = "model-agreement"  # a run differs from the reference model
 DEFAULT_MAX_EVENTS: Final = 5000  # a run's event budget
-#: Machines one Hypothesis example holds (see "Machines per example" above).
-MACHINES_PER_EXAMPLE: Final = 1
 PASSED_KEPT: Final = 4096  # passing machines remembered while a failure shrinks
 RUN_ENDS: Final = "run-ends"  # the run exceeded its event budget or memory bound: a livelock?
 HELD_ENOUGH: Final = 4  # messages in one link direction: the target stops pushing there
@@ -337,8 +333,8 @@ def run_campaign(
     """
     phases = (Phase.generate, Phase.target, Phase.shrink)
     strategy = machines(config.gen)
-    # Machines that passed (a run is a pure function of its machine): while a failure
-    # shrinks, the machines of its example before the failing one are mostly unchanged.
+    # Machines that passed while a failure shrinks (a run is a pure function of its
+    # machine): Hypothesis tries some of them more than once.
     passed: set[FuzzScenario] = set()
     coverage = Coverage()
     result = CampaignResult(config, 0, 0.0, coverage)
@@ -363,7 +359,7 @@ def run_campaign(
     # @settings outside @seed: @seed sets database=None on the settings it finds.
     @settings(
         settings.get_profile("default"),  # not whatever profile a test suite loaded
-        max_examples=-(-config.examples // MACHINES_PER_EXAMPLE),
+        max_examples=config.examples,
         database=database,
         deadline=None,
         derandomize=False,
@@ -378,15 +374,11 @@ def run_campaign(
     def campaign(data: st.DataObject) -> None:
         peak_pool, most_held = 0.0, 0
         failure: Outcome | None = None
-        if result.found_at is None:
-            passed.clear()  # only the failing example's own machines are worth keeping
-        for _ in range(MACHINES_PER_EXAMPLE):
-            scenario = data.draw(strategy)
-            if result.found_at is None and result.examples >= config.examples:
-                continue  # the last example holds more machines than the budget needs
-            scenario = dataclasses.replace(scenario, max_events=config.max_events)
-            if result.found_at is not None and scenario in passed:
-                continue  # shrinking: a machine before the failing one, unchanged, passes
+        scenario = data.draw(strategy)
+        spent = result.found_at is None and result.examples >= config.examples
+        scenario = dataclasses.replace(scenario, max_events=config.max_events)
+        known = result.found_at is not None and scenario in passed  # passed while shrinking
+        if not (spent or known):
             outcome = run_example(
                 scenario,
                 max_events=config.max_events,
@@ -398,8 +390,7 @@ def run_campaign(
                 seen = survey_records(scenario, outcome.batches)
             else:
                 seen = survey(scenario, outcome.events)
-            peak_pool = max(peak_pool, seen.peak_pool)
-            most_held = max(most_held, seen.most_held)
+            peak_pool, most_held = seen.peak_pool, seen.most_held
             if result.found_at is None:
                 result.examples += 1
                 coverage.add(outcome.events, seen)
@@ -409,10 +400,8 @@ def run_campaign(
                 if result.found_at is None:
                     result.found_at = result.examples
                 failure = outcome
-                break  # the machines after it are not drawn: they are not needed to fail
-            shrinking = result.found_at is not None
-            if (shrinking or MACHINES_PER_EXAMPLE > 1) and len(passed) < PASSED_KEPT:
-                passed.add(scenario)  # (while generating, only later machines could use it)
+            elif result.found_at is not None and len(passed) < PASSED_KEPT:
+                passed.add(scenario)
         # Steer towards the boundaries: full pools, long lines on the links.
         target(peak_pool, label="peak pool use")
         # Capped: three behind the wire is the corner; longer lines only cost time.
