@@ -116,12 +116,11 @@ class Checker:
         expect = self.next_seq
         now = self.now
         n = self.events
+        first = n + 1
         ended = self.end is not None
-        last = self.last
+        ev: Event | None = self.last  # (the loop's variables outlive it: the count, the last)
         try:
-            for ev in events:
-                n += 1
-                last = ev
+            for n, ev in enumerate(events, first):
                 seq = ev.seq
                 if seq != expect:
                     self._seq_jump(ev, expect, first=n == 1)
@@ -142,13 +141,14 @@ class Checker:
                     now = self.now
                 if ended:
                     self._after_end(ev)
-                table[type(ev)](self, ev)
-                if not ended and self.end is not None:
+                kind = type(ev)
+                table[kind](self, ev)
+                if kind is RunEnd:  # (only its handler sets self.end)
                     ended = True
         finally:
             self.next_seq = expect
             self.events = n
-            self.last = last
+            self.last = ev
 
     def _seq_jump(self, ev: Event, expect: int, *, first: bool) -> None:
         seq = ev.seq

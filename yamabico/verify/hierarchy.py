@@ -36,8 +36,39 @@ def _name(a: Address) -> str:
     return f"{a[0]}/{a[1]}"
 
 
+def acyclic(c: Checker) -> bool:
+    """True when no declared process is its own ancestor (a depth-first search, no graph).
+
+    The common answer, found without building the networkx graph that ``check`` needs
+    only to name the cycles of a hierarchy that has some.
+    """
+    children = {(p.pu, p.pid): p.children for u in c.pus.values() for p in u.procs.values()}
+    done: set[Address] = set()
+    for root in children:
+        if root in done:
+            continue
+        path = {root}
+        stack = [(root, iter(children[root]))]
+        while stack:
+            node, rest = stack[-1]
+            for child in rest:
+                if child in path:
+                    return False
+                if child not in done and child in children:
+                    path.add(child)
+                    stack.append((child, iter(children[child])))
+                    break
+            else:
+                stack.pop()
+                path.discard(node)
+                done.add(node)
+    return True
+
+
 def check(c: Checker) -> None:
     """Report one violation per strongly connected knot of the hierarchy (a cycle)."""
+    if acyclic(c):
+        return
     g = declared_hierarchy(c)
     knots: list[tuple[int, list[Address]]] = []
     for component in nx.strongly_connected_components(g):

@@ -8,12 +8,20 @@ alarm, a job command, a device) has ``src_pid`` 0.
 
 from __future__ import annotations
 
-import re
 from typing import TYPE_CHECKING, Final
 
-from yamabico.trace.events import WAIT, Event, LinkRx, LinkTx, MsgDeliver, MsgReceive, MsgSend
+from yamabico.trace.events import (
+    RUNNING,
+    WAIT,
+    Event,
+    LinkRx,
+    LinkTx,
+    MsgDeliver,
+    MsgReceive,
+    MsgSend,
+)
 from yamabico.verify import invariants as inv
-from yamabico.verify.procs import acting, lookup, who
+from yamabico.verify.procs import acting, find, lookup, who
 from yamabico.verify.state import (
     CARRIED,
     ON_WIRE,
@@ -30,7 +38,7 @@ if TYPE_CHECKING:
     from yamabico.verify.checker import Checker
 
 MAX_LEN: Final = 255  # "The length of a message should be from 0 to 255."
-_HEX: Final = re.compile(r"(?:[0-9a-f]{2})*")
+_HEX_DIGITS: Final = "0123456789abcdef"  # (a string of only these strips to "")
 
 
 def _addr(pu: str, pid: int) -> str:
@@ -41,8 +49,17 @@ def on_msg_send(c: Checker, ev: MsgSend) -> None:
     """A message is created on its sender's PU."""
     seq, t = ev.seq, ev.t
     src_pu, src_pid, dst_pu, dst_pid = ev.src_pu, ev.src_pid, ev.dst_pu, ev.dst_pid
-    (c.pus.get(ev.pu) or c.pu(ev.pu)).booted = True
-    _check_length(c, ev)
+    pus = c.pus
+    (pus.get(ev.pu) or c.pu(ev.pu)).booted = True
+    n, data = ev.len, ev.data
+    # (the common case, a well-formed payload, without a call: _check_length says why not)
+    if not (
+        0 <= n <= MAX_LEN
+        and len(data) == 2 * n
+        and not data.strip(_HEX_DIGITS)
+        and ev.key == (int(data[:2], 16) if n else None)
+    ):
+        _check_length(c, ev)
     if ev.pu != src_pu:
         c.fail(
             inv.EXACTLY_ONCE_DELIVERY,
@@ -54,8 +71,10 @@ def on_msg_send(c: Checker, ev: MsgSend) -> None:
         )
     sender = None
     if src_pid != 0:
-        sender = lookup(c, src_pu, src_pid, seq, t, f"message {ev.msg}'s sender")
-        if sender is not None:
+        sender = find(c, src_pu, src_pid)
+        if sender is None:
+            lookup(c, src_pu, src_pid, seq, t, f"message {ev.msg}'s sender")
+        elif sender.state != RUNNING:
             acting(c, sender, seq, t, f"sends message {ev.msg}")
     if dst_pid == 0:
         c.fail(
@@ -66,7 +85,7 @@ def on_msg_send(c: Checker, ev: MsgSend) -> None:
             src_pid,
             f"message {ev.msg} is addressed to pid 0 on {dst_pu}; pid 0 is RCS, which only sends",
         )
-    else:
+    elif find(c, dst_pu, dst_pid) is None:
         lookup(c, dst_pu, dst_pid, seq, t, f"message {ev.msg}'s addressee")
     if src_pid != 0 and src_pu == dst_pu and src_pid == dst_pid:
         c.fail(
@@ -136,7 +155,7 @@ def _check_length(c: Checker, ev: MsgSend) -> None:
     why = None
     if not 0 <= n <= MAX_LEN:
         why = f"message {ev.msg} has len {n}, outside 0..{MAX_LEN}"
-    elif len(data) != 2 * n or _HEX.fullmatch(data) is None:
+    elif len(data) != 2 * n or data.strip(_HEX_DIGITS):
         why = f"message {ev.msg} has len {n} but its data is not {n} bytes of lowercase hex"
     else:
         key = int(data[:2], 16) if n else None
@@ -341,7 +360,8 @@ def on_msg_receive(c: Checker, ev: MsgReceive) -> None:
     if p is None:
         lookup(c, ev.pu, pid, seq, t, f"message {ev.msg}'s receipt")
         return
-    acting(c, p, seq, t, f"receives message {ev.msg}")
+    if p.state != RUNNING:
+        acting(c, p, seq, t, f"receives message {ev.msg}")
     p.wait_svc_t = -1  # the wait SVC returned this message: it does not also wait
     if queued and p.queued > 0:
         p.queued -= 1

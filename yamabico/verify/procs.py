@@ -35,6 +35,12 @@ def who(p: ProcState) -> str:
     return f"pid {p.pid} ({p.name})"
 
 
+def find(c: Checker, pu: str, pid: int) -> ProcState | None:
+    """The declared process ``pid`` on ``pu``, or None (nothing is reported: see ``lookup``)."""
+    unit = c.pus.get(pu)
+    return unit.procs.get(pid) if unit is not None else None
+
+
 def lookup(c: Checker, pu: str, pid: int, seq: int, t: int, what: str) -> ProcState | None:
     """The declared process ``pid`` on ``pu``; a ``pid-range`` violation if there is none."""
     unit = c.pus.get(pu)
