@@ -144,7 +144,9 @@ def on_state(c: Checker, ev: State) -> None:
         c.dirty.append(unit)
     unit.last_seq = seq
     tracked, frm, to = p.state, ev.from_, ev.to
-    if tracked == FAULTED:
+    if frm == tracked and EDGES.get((frm, to)) == cause:
+        pass  # an edge of Figure 4 with its cause (the common case, one test)
+    elif tracked == FAULTED:
         c.fail(
             inv.LEGAL_TRANSITIONS,
             seq,

@@ -107,20 +107,25 @@ class Progress:
 
 
 def _on_buf_alloc(c: Checker, ev: BufAlloc) -> None:
-    p = c.progress.pool(ev.pu)
-    if ev.buf in p.sizes:
+    pr = c.progress
+    p = pr.pools.get(ev.pu) or pr.pool(ev.pu)
+    sizes, buf, size = p.sizes, ev.buf, ev.size
+    if buf in sizes:
         return  # allocated twice: buffers-freed reports it
-    p.sizes[ev.buf] = ev.size
-    p.bytes += ev.size
-    p.bufs += 1
-    if p.bytes > p.most_bytes[0] or (p.bytes == p.most_bytes[0] and p.bufs > p.most_bytes[1]):
-        p.most_bytes = (p.bytes, p.bufs)
-    if p.bufs > p.most_bufs[1] or (p.bufs == p.most_bufs[1] and p.bytes > p.most_bufs[0]):
-        p.most_bufs = (p.bytes, p.bufs)
+    sizes[buf] = size
+    held = p.bytes = p.bytes + size
+    n = p.bufs = p.bufs + 1
+    most = p.most_bytes
+    if held > most[0] or (held == most[0] and n > most[1]):
+        p.most_bytes = (held, n)
+    most = p.most_bufs
+    if n > most[1] or (n == most[1] and held > most[0]):
+        p.most_bufs = (held, n)
 
 
 def _on_buf_free(c: Checker, ev: BufFree) -> None:
-    p = c.progress.pool(ev.pu)
+    pr = c.progress
+    p = pr.pools.get(ev.pu) or pr.pool(ev.pu)
     size = p.sizes.pop(ev.buf, None)
     if size is not None:
         p.bytes -= size
