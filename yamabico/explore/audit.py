@@ -22,7 +22,6 @@ audited whole (the same verdict).
 
 from __future__ import annotations
 
-import copy
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any, Final
@@ -54,7 +53,7 @@ class Snapshot:
         """A checker in this state for one child (the last one takes it itself)."""
         if self.uses > 1:
             self.uses -= 1
-            return copy.deepcopy(self.checker)
+            return self.checker.copy()
         self.uses = 0
         return self.checker
 
@@ -83,7 +82,7 @@ def audit(
     for mark in marks:
         checker.feed(events[at : mark - first])
         at = mark - first
-        copies[mark] = copy.deepcopy(checker)
+        copies[mark] = checker.copy()
     checker.feed(events[at:])
     report = checker.report()
     if not report.complete and report.problem is None:  # as verify() says it

@@ -31,7 +31,7 @@ from yamabico.trace.events import (
     State,
     Svc,
 )
-from yamabico.verify import buffers, hierarchy, messages, procs, progress
+from yamabico.verify import buffers, copying, hierarchy, messages, procs, progress
 from yamabico.verify import invariants as inv
 from yamabico.verify.ids import UsedIds
 from yamabico.verify.occupancy import Occupancy
@@ -90,6 +90,16 @@ class Checker:
         }
         self.progress = progress.Progress()
         progress.register(self)  # its handlers run after the ones above
+
+    def copy(self) -> Checker:
+        """An independent checker in this one's state: feeding either leaves the other as it was.
+
+        What the explorer hands a child run at its branch point (``yamabico.verify.copying``:
+        a deep copy written out, several times faster than ``copy.deepcopy``).
+        """
+        twin = Checker.__new__(Checker)
+        copying.copy_checker(self, twin)
+        return twin
 
     # -- recording -----------------------------------------------------------------
 
