@@ -217,7 +217,16 @@ class Checker:
         unit.dirty = False
         run = unit.running
         if check and unit.active:
-            procs.check_dispatch(self, unit, t0)
+            # priority-dispatch holds unless an active process outranks the running one
+            # (or none runs): only then is the rule asked to say why
+            if run is None:
+                procs.check_dispatch(self, unit, t0)
+            else:
+                top = run.priority
+                for p in unit.active.values():
+                    if p.priority > top:
+                        procs.check_dispatch(self, unit, t0)
+                        break
         if run is not unit.boundary_proc:
             prev = unit.boundary_proc
             if prev is not None:

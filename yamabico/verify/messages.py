@@ -39,6 +39,7 @@ if TYPE_CHECKING:
 
 MAX_LEN: Final = 255  # "The length of a message should be from 0 to 255."
 _HEX_DIGITS: Final = "0123456789abcdef"  # (a string of only these strips to "")
+_BYTES: Final = {f"{b:02x}": b for b in range(256)}  # "0a" -> 10: a message's key
 
 
 def _addr(pu: str, pid: int) -> str:
@@ -57,7 +58,7 @@ def on_msg_send(c: Checker, ev: MsgSend) -> None:
         0 <= n <= MAX_LEN
         and len(data) == 2 * n
         and not data.strip(_HEX_DIGITS)
-        and ev.key == (int(data[:2], 16) if n else None)
+        and ev.key == (_BYTES.get(data[:2]) if n else None)
     ):
         _check_length(c, ev)
     if ev.pu != src_pu:
@@ -233,12 +234,13 @@ def on_msg_deliver(c: Checker, ev: MsgDeliver) -> None:
         if p is None:
             lookup(c, ev.pu, pid, seq, t, f"message {ev.msg}'s delivery")
         return
-    fail = c.fail
     if m.phase >= QUEUED:
-        fail(inv.EXACTLY_ONCE_DELIVERY, seq, t, ev.pu, pid, f"message {ev.msg} is delivered twice")
+        c.fail(
+            inv.EXACTLY_ONCE_DELIVERY, seq, t, ev.pu, pid, f"message {ev.msg} is delivered twice"
+        )
         return
     if m.phase != (CARRIED if m.remote else SENT):
-        fail(
+        c.fail(
             inv.EXACTLY_ONCE_DELIVERY,
             seq,
             t,
@@ -248,7 +250,7 @@ def on_msg_deliver(c: Checker, ev: MsgDeliver) -> None:
             "before the link carried it",
         )
     if ev.pu != m.dst_pu or pid != m.dst_pid:
-        fail(
+        c.fail(
             inv.EXACTLY_ONCE_DELIVERY,
             seq,
             t,
@@ -260,7 +262,7 @@ def on_msg_deliver(c: Checker, ev: MsgDeliver) -> None:
         m.rcv_pu, m.rcv_pid = ev.pu, pid  # the log is believed: its receiver is this one
     pair = m.pair
     if m.index > pair.delivered:
-        fail(
+        c.fail(
             inv.EXACTLY_ONCE_DELIVERY,
             seq,
             t,
@@ -298,7 +300,7 @@ def on_msg_deliver(c: Checker, ev: MsgDeliver) -> None:
             f"local message {ev.msg} is queued in buffer {ev.buf}, not in buffer {m.src_buf} "
             "it was sent from: a local message lives in one buffer"
         )
-    fail(inv.BUFFERS_FREED, seq, t, ev.pu, pid, why)
+    c.fail(inv.BUFFERS_FREED, seq, t, ev.pu, pid, why)
 
 
 def on_msg_receive(c: Checker, ev: MsgReceive) -> None:
@@ -319,10 +321,9 @@ def on_msg_receive(c: Checker, ev: MsgReceive) -> None:
             f"message {ev.msg} is received, but it was never delivered or was already received",
         )
         return
-    fail = c.fail
     queued = m.phase == QUEUED
     if not queued:
-        fail(
+        c.fail(
             inv.EXACTLY_ONCE_DELIVERY,
             seq,
             t,
@@ -332,7 +333,7 @@ def on_msg_receive(c: Checker, ev: MsgReceive) -> None:
         )
     if ev.pu != m.rcv_pu or pid != m.rcv_pid:
         to = "addressed" if m.rcv_pu == m.dst_pu and m.rcv_pid == m.dst_pid else "delivered"
-        fail(
+        c.fail(
             inv.EXACTLY_ONCE_DELIVERY,
             seq,
             t,
@@ -343,7 +344,7 @@ def on_msg_receive(c: Checker, ev: MsgReceive) -> None:
         )
     pair = m.pair
     if m.index > pair.received:
-        fail(
+        c.fail(
             inv.EXACTLY_ONCE_DELIVERY,
             seq,
             t,
