@@ -65,3 +65,47 @@ def test_memory_is_bounded_by_one_window() -> None:
     assert len(occ.starts) - occ.head <= 11
     assert len(occ.starts) <= 4096 + 12
     assert occ.finish(500_000)["peak_window"]["busy_us"] == 50
+
+
+class _Reference(Occupancy):
+    """A window's busy time as ``C(a + W) - C(a)`` through ``_before``, as defined."""
+
+    __slots__ = ()
+
+    def _candidate(self, a: int) -> None:
+        busy = self._before(a + self.window) - self._before(a)
+        if busy > self.peak_busy:
+            self.peak_busy = busy
+            self.peak_start = a
+
+
+def _finish(cls: type[Occupancy], run: tuple[list[tuple[int, int]], int, int, int]) -> object:
+    periods, t0, t_end, w = run
+    occ = cls(w, t0)
+    for s, e in periods:
+        occ.open(s)
+        occ.close(e)
+    return occ.finish(t_end)
+
+
+@settings(max_examples=300, deadline=None)
+@given(runs())
+def test_the_written_out_window_is_the_reference_one(
+    run: tuple[list[tuple[int, int]], int, int, int],
+) -> None:
+    assert _finish(Occupancy, run) == _finish(_Reference, run)
+
+
+def test_the_comparison_catches_a_window_one_microsecond_short() -> None:
+    class Short(_Reference):
+        __slots__ = ()
+
+        def _candidate(self, a: int) -> None:  # a planted fault: [a, a + W - 1)
+            busy = self._before(a + self.window - 1) - self._before(a)
+            if busy > self.peak_busy:
+                self.peak_busy = busy
+                self.peak_start = a
+
+    run = ([(0, 10), (12, 30)], 0, 40, 10)
+    assert _finish(Short, run) != _finish(Occupancy, run)
+    assert _finish(_Reference, run) == _finish(Occupancy, run)

@@ -117,7 +117,23 @@ class Occupancy:
         self.head = head
 
     def _candidate(self, a: int) -> None:
-        busy = self._before(a + self.window) - self._before(a)
+        """The window ``[a, a + W)``: ``C(a + W) - C(a)``, ``C`` as ``_before`` says, written
+        out here (twice a busy period, the occupancy rule's hot path)."""
+        head, starts, ends, cum = self.head, self.starts, self.ends, self.cum
+        before = cum[head] if head < len(cum) else self.busy  # C(x) for x before period head
+        b = a + self.window
+        i = bisect_right(starts, b, head) - 1
+        if i < head:
+            busy = before
+        else:
+            end = ends[i]
+            busy = cum[i] + (b if b < end else end) - starts[i]
+        i = bisect_right(starts, a, head) - 1
+        if i < head:
+            busy -= before
+        else:
+            end = ends[i]
+            busy -= cum[i] + (a if a < end else end) - starts[i]
         if busy > self.peak_busy:
             self.peak_busy = busy
             self.peak_start = a
