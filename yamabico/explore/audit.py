@@ -10,14 +10,15 @@ feeds only its own events from there, and its event Structs are built from there
 only. The verdict is the one of ``verify`` over the whole run by construction
 (``tests/explore/test_audit.py`` compares them, a planted fault included).
 
-A copy is not free (``copy.deepcopy`` of the checker: 1.4 ms on a 3-PU machine,
-2.5-5.4 ms into the built-in maze's run) while an event costs the verifier ~4 us,
-so a copy is taken only where at least ``MIN_SHARED`` events come before the point,
-and at most ``MAX_COPIES`` per run: it pays on long runs (a robot's: a child of a
-lossy maze's 39,000-event run, branching half-way or later, took 1.2-1.4x less time
-with its parent's copy) and is skipped on the short ones of a generated machine. A
-copy lives in one process: nodes handed to another worker go without it and are
-audited whole (the same verdict).
+A copy is not free (``Checker.copy``, written out field by field: 0.08-0.14 ms into
+the built-in maze's run, 20-40x less than ``copy.deepcopy``'s 1.6-5.6 ms) while an
+event costs the verifier ~3-4 us, so a copy is taken only where at least
+``MIN_SHARED`` events come before the point, and at most ``MAX_COPIES`` per run: it
+pays on long runs (a robot's: a child of a lossy maze's 39,000-event run, branching
+half-way or later, took 1.2-1.4x less time with its parent's copy, when a copy was a
+deep copy) and is skipped on the short ones of a generated machine. A copy lives in
+one process: nodes handed to another worker go without it and are audited whole (the
+same verdict).
 """
 
 from __future__ import annotations
