@@ -3,8 +3,9 @@
 MCAP is a simple format (``docs/trace-format.md``): a magic, then records of
 ``opcode (u8), length (u64), body``. A chunk record holds zstd-compressed
 schema, channel and message records (:mod:`yamabico.trace.mcapfile` knows
-them; :mod:`yamabico.trace.loghead` reads what a log says before its events).
-This module walks the records itself rather than through ``mcap.reader``, for
+them; :mod:`yamabico.trace.loghead` reads what a log says before its events,
+:mod:`yamabico.trace.datasection` walks the records after it). This module parses
+them itself rather than through ``mcap.reader``, for
 two reasons. Speed: the ``mcap`` reader builds a dataclass per record and
 orders messages through a heap; merely iterating with it is 6-10x slower than
 iterating *and* decoding here (``bench/bench_read.py``), and the verifier's
@@ -33,39 +34,31 @@ import struct
 from collections.abc import Iterable, Iterator
 from itertools import chain
 from types import TracebackType
-from typing import Any, BinaryIO, Final, cast
+from typing import Any, Final, cast
 
 import msgspec
 
 from yamabico.errors import NotALogError
 from yamabico.trace import events
+from yamabico.trace.datasection import DataSection
 from yamabico.trace.events import Event, RunEnd, Svc
 from yamabico.trace.loghead import (
     MAX_NESTING,
-    check_length,
     corrupt,
     nesting,
     note_channel,
     open_file,
-    read_body,
     read_head,
 )
 from yamabico.trace.mcapfile import (
     CHANNEL,
-    CHUNK,
-    DATA_END,
-    FOOTER,
     MESSAGE,
     MESSAGE_FIELDS,
     MESSAGE_HEAD,
     RECORD,
     RECORD_CHANNEL,
-    SCHEMA,
     U16,
     U32,
-    Corrupt,
-    MissingCodec,
-    chunk_records,
 )
 from yamabico.trace.writer import EVENTS_TOPIC, START_TIME_KEY
 
@@ -107,7 +100,7 @@ class LogReader:
 
     def __init__(self, path: str | os.PathLike[str]) -> None:
         self.path = os.fspath(path)
-        with self._open() as f:
+        with open_file(self.path) as f:
             head = read_head(f, self.path)
         #: The ``yamabico.run`` metadata: format_version, scenario, seed, yamabico_version, ...
         self.metadata: dict[str, str] = head.metadata
@@ -343,72 +336,14 @@ class LogReader:
     ) -> None:
         self.close()
 
-    # -- opening -------------------------------------------------------------
-
-    def _open(self) -> BinaryIO:
-        return open_file(self.path)
-
     # -- streaming -------------------------------------------------------------
 
     def _blocks(self) -> Iterator[tuple[int, bytes]]:
-        """Yield ``(offset, records)``: each chunk decompressed, each top-level record raw.
-
-        Stops at the end of the data section, or where the file is cut short;
-        at the end of a full pass ``self._pass_cut`` says which (None: not cut).
-        """
-        cut: str | None = None
-        with self._open() as f:
-            size = os.fstat(f.fileno()).st_size
-            offset = self._data_start
-            f.seek(offset)
-            while True:
-                head = f.read(9)
-                if len(head) < 9:
-                    where = "after its last record" if offset >= size else "in a record header"
-                    cut = (
-                        f"the file is cut short at byte {size}, {where}: it has no data-end "
-                        "record, summary or footer (a hard kill?)"
-                    )
-                    break
-                opcode, length = RECORD.unpack(head)
-                if opcode in (DATA_END, FOOTER):
-                    if not self._finished:
-                        cut = (
-                            f"the file is cut short at byte {size}, in its summary or footer "
-                            "(every event was read)"
-                        )
-                    break
-                following = offset + 9 + length
-                wanted = opcode in (CHUNK, MESSAGE, CHANNEL, SCHEMA)
-                if wanted:
-                    check_length(self.path, offset, opcode, length)
-                if following > size:
-                    cut = (
-                        f"the file is cut short at byte {size}, inside the record at byte "
-                        f"{offset}; the events up to the last complete chunk were read"
-                    )
-                    break
-                if wanted:
-                    body = read_body(f, self.path, offset, opcode, length)
-                    if body is None:  # the file shrank under us
-                        cut = f"the file is cut short inside the record at byte {offset}"
-                        break
-                    yield offset, self._unchunk(body, offset) if opcode == CHUNK else head + body
-                else:
-                    f.seek(following)
-                offset = following
-        self._pass_cut = cut
-
-    def _unchunk(self, body: bytes, offset: int) -> bytes:
-        """The records inside a chunk, decompressed and checked against its CRC."""
-        try:
-            return chunk_records(body)
-        except Corrupt as exc:
-            raise corrupt(self.path, offset, str(exc)) from None
-        except MissingCodec as exc:
-            raise NotALogError(
-                f"{self.path} has {exc} chunks: install the '{exc}' package to read it"
-            ) from None
+        """Yield ``(offset, records)`` of the data section (``trace.datasection``); at
+        the end of a full pass ``self._pass_cut`` says where the file was cut (None: not)."""
+        section = DataSection(self.path, self._data_start, self._finished)
+        yield from section
+        self._pass_cut = section.cut
 
     def _conclude(self, has_events_channel: bool, last: Event | None) -> None:
         """After a full pass: is the log complete, and if not, why."""
