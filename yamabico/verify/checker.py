@@ -95,7 +95,7 @@ class Checker:
         """An independent checker in this one's state: feeding either leaves the other as it was.
 
         What the explorer hands a child run at its branch point (``yamabico.verify.copying``:
-        a deep copy written out, several times faster than ``copy.deepcopy``).
+        a deep copy written out, 17-42x faster than ``copy.deepcopy`` in docs/explore.md).
         """
         twin = Checker.__new__(Checker)
         copying.copy_checker(self, twin)
