@@ -35,6 +35,12 @@ def who(p: ProcState) -> str:
     return f"pid {p.pid} ({p.name})"
 
 
+def find(c: Checker, pu: str, pid: int) -> ProcState | None:
+    """The declared process ``pid`` on ``pu``, or None (nothing is reported: see ``lookup``)."""
+    unit = c.pus.get(pu)
+    return unit.procs.get(pid) if unit is not None else None
+
+
 def lookup(c: Checker, pu: str, pid: int, seq: int, t: int, what: str) -> ProcState | None:
     """The declared process ``pid`` on ``pu``; a ``pid-range`` violation if there is none."""
     unit = c.pus.get(pu)
@@ -138,7 +144,9 @@ def on_state(c: Checker, ev: State) -> None:
         c.dirty.append(unit)
     unit.last_seq = seq
     tracked, frm, to = p.state, ev.from_, ev.to
-    if tracked == FAULTED:
+    if frm == tracked and EDGES.get((frm, to)) == cause:
+        pass  # an edge of Figure 4 with its cause (the common case, one test)
+    elif tracked == FAULTED:
         c.fail(
             inv.LEGAL_TRANSITIONS,
             seq,
