@@ -22,11 +22,12 @@ raised.
 from __future__ import annotations
 
 import struct
-from bisect import bisect_right
-from collections.abc import Callable, Iterable
-from itertools import accumulate, chain
+from collections.abc import Callable
+from itertools import chain
 from typing import Any, Final
 
+import numpy as np
+import numpy.typing as npt
 from mcap.data_stream import RecordBuilder
 from mcap.opcode import Opcode
 from mcap.records import MessageIndex
@@ -39,6 +40,17 @@ U32: Final = 0xFFFFFFFF
 _OPCODE: Final = 0x05
 #: A message record's head: opcode 0x05, length, channel id, sequence, log and publish time.
 _HEAD: Final = struct.Struct("<BQHIQQ").pack
+#: The same head as a packed numpy record, to build a run's heads in one go.
+_HEAD_DTYPE: Final = np.dtype(
+    [
+        ("opcode", "u1"),
+        ("length", "<u8"),
+        ("channel", "<u2"),
+        ("sequence", "<u4"),
+        ("log_time", "<u8"),
+        ("publish_time", "<u8"),
+    ]
+)
 
 
 class PackedIndex(MessageIndex):
@@ -102,27 +114,30 @@ class ChunkAppender:
         The same as :meth:`append` for each message in turn, chunk cuts included.
         """
         n = len(datas)
+        sizes = np.fromiter(map(len, datas), np.int64, n)
+        sizes += MESSAGE_OVERHEAD
         # ends[j]: bytes of messages 0..j; message j ends a chunk when it takes
         # pending over chunk_size.
-        ends = list(accumulate(map(_OVERHEAD_PLUS, map(len, datas))))
+        ends = np.cumsum(sizes)
+        stamps = np.array(times, np.uint64)
         start = 0
         while start < n:
-            base = ends[start - 1] if start else 0
-            last = bisect_right(ends, self._chunk_size - self.pending + base, lo=start)
+            base = int(ends[start - 1]) if start else 0
+            limit = self._chunk_size - self.pending + base
+            last = max(start, int(np.searchsorted(ends, limit, side="right")))
             cut = last < n
             stop = last + 1 if cut else n
             run_times = times[start:stop]
             self._add(
                 channel_id,
                 run_times,
+                stamps[start:stop],
                 datas[start:stop],
-                ends[start:stop],
-                base,
+                sizes[start:stop],
+                ends[start:stop] - base,
                 seq + start,
-                min(run_times),
-                max(run_times),
             )
-            self.pending += ends[stop - 1] - base
+            self.pending += int(ends[stop - 1]) - base
             if cut:
                 self._flush()
                 self.pending = 0
@@ -132,20 +147,20 @@ class ChunkAppender:
         self,
         channel_id: int,
         times: list[int],
+        stamps: npt.NDArray[np.uint64],
         datas: list[bytes],
-        ends: list[int],
-        base: int,
+        sizes: npt.NDArray[np.int64],
+        ends: npt.NDArray[np.int64],
         sequence: int,
-        first: int,
-        last: int,
     ) -> None:
         """Write messages into the chunk.
 
-        ``ends[k] - base``: the bytes of messages 0..k of the run; ``sequence``: the
-        first one's sequence number (the next ones count up, modulo 2**32);
-        ``first``/``last``: the least and the most time.
+        ``stamps``: ``times`` as an array; ``sizes[k]``: the bytes of message k's
+        record; ``ends[k]``: those of messages 0..k; ``sequence``: the first one's
+        sequence number (the next ones count up, modulo 2**32).
         """
         n = len(datas)
+        first, last = min(times), max(times)
         stats = self._stats
         if stats.message_count == 0 or first < stats.message_start_time:
             stats.message_start_time = first
@@ -163,20 +178,19 @@ class ChunkAppender:
         index = chunk.message_indices.get(channel_id)
         if index is None:
             index = chunk.message_indices[channel_id] = PackedIndex(channel_id, [])
-        at = out.tell() - base  # + ends[k - 1]: where message k starts
-        index.records.append((times[0], at + base))
-        index.records.extend(zip(times[1:], map(at.__add__, ends), strict=False))
-        if sequence + n <= U32:
-            sequences: Iterable[int] = range(sequence, sequence + n)
-        else:
-            sequences = [(sequence + k) & U32 for k in range(n)]
+        # Where each record starts in the chunk: its end less its size.
+        starts = ends - sizes
+        starts += out.tell()
+        index.records.extend(zip(times, starts.tolist(), strict=True))
+        # The record heads of the run at once, as ``_HEAD`` would pack each.
+        heads = np.empty(n, _HEAD_DTYPE)
+        heads["opcode"] = _OPCODE
+        heads["length"] = sizes - (MESSAGE_OVERHEAD - 22)
+        heads["channel"] = channel_id
+        heads["sequence"] = (np.arange(n, dtype=np.uint64) + (sequence & U32)) & U32
+        heads["log_time"] = stamps
+        heads["publish_time"] = stamps
         parts: list[bytes] = [b""] * (2 * n)
-        parts[::2] = [
-            _HEAD(_OPCODE, 22 + len(d), channel_id, s, t, t)
-            for d, s, t in zip(datas, sequences, times, strict=True)
-        ]
+        parts[::2] = heads.view(f"V{_HEAD_DTYPE.itemsize}").tolist()
         parts[1::2] = datas
         out.write(b"".join(parts))
-
-
-_OVERHEAD_PLUS: Final = MESSAGE_OVERHEAD.__add__
