@@ -56,10 +56,26 @@ while _i < len(RECORDS):
     _i += WIDTH[RECORDS[_i]]
 
 
-def _write(path: Path, chunk_size: int, cuts: list[int], batched: bool, side: bool) -> bytes:
-    """Record RECORDS cut into batches at record ranks ``cuts``; the bytes of the file."""
+def _write(
+    path: Path,
+    chunk_size: int,
+    cuts: list[int],
+    batched: bool,
+    side: bool,
+    first_seq: int = 0,
+    start_time_ns: int | None = None,
+) -> bytes:
+    """Record RECORDS cut into batches at record ranks ``cuts``; the bytes of the file.
+
+    ``first_seq`` is the first record's ``seq``; ``start_time_ns`` the writer's."""
     bounds = [0, *sorted(set(cuts)), len(STARTS)]
-    with McapWriter(path, scenario_name="chunks", seed=0, chunk_size=chunk_size) as w:
+    with McapWriter(
+        path,
+        scenario_name="chunks",
+        seed=0,
+        chunk_size=chunk_size,
+        start_time_ns=start_time_ns,
+    ) as w:
         if side:
             w.add_channel("/side", {"title": "side", "type": "object"})
         for a, b in pairwise(bounds):
@@ -69,9 +85,9 @@ def _write(path: Path, chunk_size: int, cuts: list[int], batched: bool, side: bo
             hi = STARTS[b] if b < len(STARTS) else len(RECORDS)
             batch = RECORDS[lo:hi]
             if batched:
-                w.emit_batch(a, batch)
+                w.emit_batch(first_seq + a, batch)
             else:
-                for event in events(a, batch):
+                for event in events(first_seq + a, batch):
                     w.emit(event)
             if side:
                 w.write_channel("/side", RECORDS[lo + 1], {"rank": a})
@@ -96,3 +112,22 @@ def test_a_batch_gives_the_bytes_of_its_events_one_by_one(
 
 def test_the_run_is_long_enough_to_cut_many_chunks() -> None:
     assert len(STARTS) > 2_000  # at chunk size 300 that is a thousand cuts
+
+
+@settings(max_examples=10, deadline=None)
+@given(
+    cuts=st.lists(st.integers(0, 2_000), max_size=4),
+    first_seq=st.integers(2**32 - 3_000, 2**32 + 10),
+    start_time_ns=st.sampled_from([None, 2**63, 2**64 - 10**9]),
+)
+def test_sequences_past_u32_and_times_near_u64_are_written_alike(
+    tmp_path_factory: Any, cuts: list[int], first_seq: int, start_time_ns: int | None
+) -> None:
+    """The MCAP sequence wraps at 2**32 and a log time saturates at 2**64 - 1 the same
+    way in a run's heads (built at once) as in one message's."""
+    tmp = tmp_path_factory.mktemp("wrap")
+    cuts = [min(c, len(STARTS)) for c in cuts]
+    args = (1_000, cuts)
+    one = _write(tmp / "a.mcap", *args, False, False, first_seq, start_time_ns)
+    run = _write(tmp / "b.mcap", *args, True, False, first_seq, start_time_ns)
+    assert run == one
