@@ -55,14 +55,37 @@ _HEAD_DTYPE: Final = np.dtype(
 
 
 class PackedIndex(MessageIndex):
-    """A chunk's message index for one channel, serialized in one call."""
+    """A chunk's message index for one channel, serialized in one call.
+
+    ``records`` holds the entries added one message at a time since the last run;
+    the entries before them are kept packed (u64 time, u64 offset each), in order.
+    """
+
+    def __init__(self, channel_id: int, records: list[tuple[int, int]]) -> None:
+        super().__init__(channel_id, records)
+        self.packed: list[bytes] = []
+
+    def add_run(self, times: npt.NDArray[Any], offsets: npt.NDArray[Any]) -> None:
+        """Add the entries of a run of messages: their times and their records' offsets."""
+        if self.records:
+            self._pack_records()
+        pairs = np.empty((len(times), 2), "<u8")
+        pairs[:, 0] = times
+        pairs[:, 1] = offsets
+        self.packed.append(pairs.tobytes())
+
+    def _pack_records(self) -> None:
+        records = self.records
+        self.packed.append(struct.pack(f"<{2 * len(records)}Q", *chain.from_iterable(records)))
+        records.clear()
 
     def write(self, stream: RecordBuilder) -> None:
         """The same bytes as ``MessageIndex.write``: u16 channel, u32 length, (u64, u64)*."""
-        records = self.records
+        if self.records:
+            self._pack_records()
+        entries = b"".join(self.packed)
         stream.start_record(Opcode.MESSAGE_INDEX)
-        stream.write(struct.pack(f"<HI{2 * len(records)}Q", self.channel_id, 16 * len(records),
-                                 *chain.from_iterable(records)))  # fmt: skip
+        stream.write(struct.pack("<HI", self.channel_id, len(entries)) + entries)
         stream.finish_record()  # type: ignore[no-untyped-call]
 
 
@@ -109,8 +132,11 @@ class ChunkAppender:
             self._flush()
             self.pending = 0
 
-    def append_run(self, channel_id: int, times: list[int], datas: list[bytes], seq: int) -> None:
-        """Add ``datas`` at ``times`` (each a valid MCAP time), sequence numbers from ``seq``.
+    def append_run(
+        self, channel_id: int, stamps: npt.NDArray[Any], datas: list[bytes], seq: int
+    ) -> None:
+        """Add ``datas`` at times ``stamps`` (an integer array of valid MCAP times),
+        sequence numbers from ``seq``.
 
         The same as :meth:`append` for each message in turn, chunk cuts included.
         """
@@ -120,7 +146,6 @@ class ChunkAppender:
         # ends[j]: bytes of messages 0..j; message j ends a chunk when it takes
         # pending over chunk_size.
         ends = np.cumsum(sizes)
-        stamps = np.array(times, np.uint64)
         start = 0
         while start < n:
             base = int(ends[start - 1]) if start else 0
@@ -128,10 +153,8 @@ class ChunkAppender:
             last = max(start, int(np.searchsorted(ends, limit, side="right")))
             cut = last < n
             stop = last + 1 if cut else n
-            run_times = times[start:stop]
             self._add(
                 channel_id,
-                run_times,
                 stamps[start:stop],
                 datas[start:stop],
                 sizes[start:stop],
@@ -147,8 +170,7 @@ class ChunkAppender:
     def _add(
         self,
         channel_id: int,
-        times: list[int],
-        stamps: npt.NDArray[np.uint64],
+        stamps: npt.NDArray[Any],
         datas: list[bytes],
         sizes: npt.NDArray[np.int64],
         ends: npt.NDArray[np.int64],
@@ -156,12 +178,12 @@ class ChunkAppender:
     ) -> None:
         """Write messages into the chunk.
 
-        ``stamps``: ``times`` as an array; ``sizes[k]``: the bytes of message k's
-        record; ``ends[k]``: those of messages 0..k; ``sequence``: the first one's
-        sequence number (the next ones count up, modulo 2**32).
+        ``stamps``: their times; ``sizes[k]``: the bytes of message k's record;
+        ``ends[k]``: those of messages 0..k; ``sequence``: the first one's sequence
+        number (the next ones count up, modulo 2**32).
         """
         n = len(datas)
-        first, last = min(times), max(times)
+        first, last = int(stamps.min()), int(stamps.max())
         stats = self._stats
         if stats.message_count == 0 or first < stats.message_start_time:
             stats.message_start_time = first
@@ -182,7 +204,7 @@ class ChunkAppender:
         # Where each record starts in the chunk: its end less its size.
         starts = ends - sizes
         starts += out.tell()
-        index.records.extend(zip(times, starts.tolist(), strict=True))
+        index.add_run(stamps, starts)
         # The record heads of the run at once, as ``_HEAD`` would pack each.
         heads = np.empty(n, _HEAD_DTYPE)
         heads["opcode"] = _OPCODE

@@ -58,10 +58,12 @@ import warnings
 import weakref
 from collections.abc import Callable, Iterator, Mapping
 from contextlib import contextmanager
+from operator import attrgetter
 from types import FrameType, TracebackType
 from typing import Any, BinaryIO, Final
 
 import msgspec
+import numpy as np
 from mcap.writer import LIBRARY_IDENTIFIER, CompressionType, Writer
 
 from yamabico import __version__
@@ -83,6 +85,8 @@ SCENARIO_MEDIA_TYPE: Final = "application/toml"
 DEFAULT_CHUNK_SIZE: Final = 128 * 1024
 _NS_PER_US: Final = 1000
 _U64_MAX: Final = 2**64 - 1
+_I64_MAX: Final = 2**63 - 1
+_TIME_OF: Final = attrgetter("t")
 #: The metadata key of the run's start time (ns since the Unix epoch), when it has one.
 START_TIME_KEY: Final = "start_time_ns"
 _RESERVED_KEYS: Final = (
@@ -197,11 +201,17 @@ class McapWriter:
         lines = self._encode_lines(batch).split(b"\n")
         del lines[-1]  # the empty one after the last newline
         origin = self._origin_ns
-        times = [event.t * _NS_PER_US + origin for event in batch]
-        if min(times) < 0 or max(times) > _U64_MAX:
+        ts = list(map(_TIME_OF, batch))
+        if min(ts) >= 0 and max(ts) * _NS_PER_US + origin <= _I64_MAX:
+            stamps = np.array(ts, np.int64)
+            stamps *= _NS_PER_US
+            stamps += origin
+        else:
             # MCAP times are u64; the JSON keeps the true value for the verifier.
-            times = [0 if t < 0 else _U64_MAX if t > _U64_MAX else t for t in times]
-        self._chunks.append_run(self._channel_id, times, lines, batch[0].seq)
+            times = [t * _NS_PER_US + origin for t in ts]
+            clamped = [0 if t < 0 else _U64_MAX if t > _U64_MAX else t for t in times]
+            stamps = np.array(clamped, np.uint64)
+        self._chunks.append_run(self._channel_id, stamps, lines, batch[0].seq)
         self.last_event = batch[-1]
         self.events_written += len(batch)
         self._emitting = False
