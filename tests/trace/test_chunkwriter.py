@@ -2,7 +2,7 @@
 
 ``McapWriter.emit`` appends one message at a time (the rule of ``Writer.add_message``,
 one chunk cut per message that takes the chunk over its size); ``emit_batch`` appends
-a whole run at once and finds the cuts by bisection. Both must write the same file,
+a whole run at once and finds the cuts on the running sizes (numpy). Both must write the same file,
 whatever the chunk size and wherever the batches and the other channels' messages fall.
 """
 

@@ -9,10 +9,10 @@ writes into the Writer's own chunk builder and statistics exactly what
 the golden logs pin it), but for a *run* of messages on one channel at once:
 their record heads are built at once as one numpy structured array (viewed as
 31-byte items; ``struct.pack`` per message cost half again as much), the run goes to
-the chunk's buffer in one write, its index entries are added in one ``extend``, and
-the chunk is cut where the one-message-at-a-time rule would cut it (found by
-``searchsorted`` on the running sizes). :class:`PackedIndex` writes a chunk's
-message index in one ``struct.pack``.
+the chunk's buffer in one write, its index entries are kept as one packed array
+(:class:`PackedIndex` joins the pieces at the chunk's end), and the chunk is cut
+where the one-message-at-a-time rule would cut it (found by ``searchsorted`` on the
+running sizes).
 
 The Writer's internals are reached through its private attributes (its chunk
 builder and statistics), so ``pyproject.toml`` holds mcap below its next minor
