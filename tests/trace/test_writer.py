@@ -195,6 +195,30 @@ def test_out_of_range_time_is_clamped_in_mcap_but_kept_in_the_event(tmp_path: Pa
         assert list(log.events()) == bad
 
 
+@pytest.mark.parametrize("start_time_ns", [None, 2**63 + 7])
+def test_out_of_range_times_are_clamped_alike_in_a_batch(
+    tmp_path: Path, start_time_ns: int | None
+) -> None:
+    """A batch whose times leave int64 (or u64) takes the clamped path, to the same bytes."""
+    bad = [
+        ev.BufFree(seq=0, t=-5, pu="a", buf=1),
+        ev.BufFree(seq=1, t=3, pu="a", buf=2),
+        ev.BufFree(seq=2, t=2**62, pu="a", buf=3),
+    ]
+    files = []
+    for name, batched in (("one.mcap", False), ("run.mcap", True)):
+        with McapWriter(
+            tmp_path / name, scenario_name="s", seed=0, start_time_ns=start_time_ns
+        ) as writer:
+            if batched:
+                writer.emit_events(bad)
+            else:
+                for event in bad:
+                    writer.emit(event)
+        files.append((tmp_path / name).read_bytes())
+    assert files[0] == files[1]
+
+
 def test_unwritable_path_is_a_user_error(tmp_path: Path) -> None:
     with pytest.raises(YamabicoError, match="cannot write"):
         McapWriter(tmp_path / "no" / "such" / "dir.mcap", scenario_name="s", seed=0)
