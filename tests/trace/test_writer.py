@@ -200,7 +200,7 @@ def test_out_of_range_times_are_clamped_alike_in_a_batch(
     tmp_path: Path, start_time_ns: int | None
 ) -> None:
     """A batch whose times leave int64 (or u64) takes the clamped path, to the same bytes."""
-    bad = [
+    bad: list[ev.Event] = [
         ev.BufFree(seq=0, t=-5, pu="a", buf=1),
         ev.BufFree(seq=1, t=3, pu="a", buf=2),
         ev.BufFree(seq=2, t=2**62, pu="a", buf=3),
