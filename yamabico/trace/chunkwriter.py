@@ -7,11 +7,12 @@ a kernel message these were most of the cost of recording. :class:`ChunkAppender
 writes into the Writer's own chunk builder and statistics exactly what
 ``add_message`` would (the same bytes, the same statistics, the same chunk cuts:
 the golden logs pin it), but for a *run* of messages on one channel at once:
-their record heads are packed in one list comprehension, the run goes to the
-chunk's buffer in one write, its index entries are added in one ``extend``, and the
-chunk is cut where the one-message-at-a-time rule would cut it (found by bisection
-on the running sizes). :class:`PackedIndex` writes a chunk's message index in one
-``struct.pack``.
+their record heads are built at once as one numpy structured array (viewed as
+31-byte items; ``struct.pack`` per message cost half again as much), the run goes to
+the chunk's buffer in one write, its index entries are kept as one packed array
+(:class:`PackedIndex` joins the pieces at the chunk's end), and the chunk is cut
+where the one-message-at-a-time rule would cut it (found by ``searchsorted`` on the
+running sizes).
 
 The Writer's internals are reached through its private attributes (its chunk
 builder and statistics), so ``pyproject.toml`` holds mcap below its next minor
@@ -22,11 +23,12 @@ raised.
 from __future__ import annotations
 
 import struct
-from bisect import bisect_right
-from collections.abc import Callable, Iterable
-from itertools import accumulate, chain
+from collections.abc import Callable
+from itertools import chain
 from typing import Any, Final
 
+import numpy as np
+import numpy.typing as npt
 from mcap.data_stream import RecordBuilder
 from mcap.opcode import Opcode
 from mcap.records import MessageIndex
@@ -39,17 +41,51 @@ U32: Final = 0xFFFFFFFF
 _OPCODE: Final = 0x05
 #: A message record's head: opcode 0x05, length, channel id, sequence, log and publish time.
 _HEAD: Final = struct.Struct("<BQHIQQ").pack
+#: The same head as a packed numpy record, to build a run's heads in one go.
+_HEAD_DTYPE: Final = np.dtype(
+    [
+        ("opcode", "u1"),
+        ("length", "<u8"),
+        ("channel", "<u2"),
+        ("sequence", "<u4"),
+        ("log_time", "<u8"),
+        ("publish_time", "<u8"),
+    ]
+)
 
 
 class PackedIndex(MessageIndex):
-    """A chunk's message index for one channel, serialized in one call."""
+    """A chunk's message index for one channel, serialized in one call.
+
+    ``records`` holds the entries added one message at a time since the last run;
+    the entries before them are kept packed (u64 time, u64 offset each), in order.
+    """
+
+    def __init__(self, channel_id: int, records: list[tuple[int, int]]) -> None:
+        super().__init__(channel_id, records)
+        self.packed: list[bytes] = []
+
+    def add_run(self, times: npt.NDArray[Any], offsets: npt.NDArray[Any]) -> None:
+        """Add the entries of a run of messages: their times and their records' offsets."""
+        if self.records:
+            self._pack_records()
+        pairs = np.empty((len(times), 2), "<u8")
+        pairs[:, 0] = times
+        pairs[:, 1] = offsets
+        self.packed.append(pairs.tobytes())
+
+    def _pack_records(self) -> None:
+        records = self.records
+        self.packed.append(struct.pack(f"<{2 * len(records)}Q", *chain.from_iterable(records)))
+        records.clear()
 
     def write(self, stream: RecordBuilder) -> None:
         """The same bytes as ``MessageIndex.write``: u16 channel, u32 length, (u64, u64)*."""
-        records = self.records
+        if self.records:
+            self._pack_records()
+        entries = b"".join(self.packed)
         stream.start_record(Opcode.MESSAGE_INDEX)
-        stream.write(struct.pack(f"<HI{2 * len(records)}Q", self.channel_id, 16 * len(records),
-                                 *chain.from_iterable(records)))  # fmt: skip
+        stream.write(struct.pack("<HI", self.channel_id, len(entries)) + entries)
         stream.finish_record()  # type: ignore[no-untyped-call]
 
 
@@ -96,33 +132,36 @@ class ChunkAppender:
             self._flush()
             self.pending = 0
 
-    def append_run(self, channel_id: int, times: list[int], datas: list[bytes], seq: int) -> None:
-        """Add ``datas`` at ``times`` (each a valid MCAP time), sequence numbers from ``seq``.
+    def append_run(
+        self, channel_id: int, stamps: npt.NDArray[Any], datas: list[bytes], seq: int
+    ) -> None:
+        """Add ``datas`` at times ``stamps`` (an integer array of valid MCAP times),
+        sequence numbers from ``seq``.
 
         The same as :meth:`append` for each message in turn, chunk cuts included.
         """
         n = len(datas)
+        sizes = np.fromiter(map(len, datas), np.int64, n)
+        sizes += MESSAGE_OVERHEAD
         # ends[j]: bytes of messages 0..j; message j ends a chunk when it takes
         # pending over chunk_size.
-        ends = list(accumulate(map(_OVERHEAD_PLUS, map(len, datas))))
+        ends = np.cumsum(sizes)
         start = 0
         while start < n:
-            base = ends[start - 1] if start else 0
-            last = bisect_right(ends, self._chunk_size - self.pending + base, lo=start)
+            base = int(ends[start - 1]) if start else 0
+            limit = self._chunk_size - self.pending + base
+            last = max(start, int(np.searchsorted(ends, limit, side="right")))
             cut = last < n
             stop = last + 1 if cut else n
-            run_times = times[start:stop]
             self._add(
                 channel_id,
-                run_times,
+                stamps[start:stop],
                 datas[start:stop],
-                ends[start:stop],
-                base,
+                sizes[start:stop],
+                ends[start:stop] - base,
                 seq + start,
-                min(run_times),
-                max(run_times),
             )
-            self.pending += ends[stop - 1] - base
+            self.pending += int(ends[stop - 1]) - base
             if cut:
                 self._flush()
                 self.pending = 0
@@ -131,21 +170,20 @@ class ChunkAppender:
     def _add(
         self,
         channel_id: int,
-        times: list[int],
+        stamps: npt.NDArray[Any],
         datas: list[bytes],
-        ends: list[int],
-        base: int,
+        sizes: npt.NDArray[np.int64],
+        ends: npt.NDArray[np.int64],
         sequence: int,
-        first: int,
-        last: int,
     ) -> None:
         """Write messages into the chunk.
 
-        ``ends[k] - base``: the bytes of messages 0..k of the run; ``sequence``: the
-        first one's sequence number (the next ones count up, modulo 2**32);
-        ``first``/``last``: the least and the most time.
+        ``stamps``: their times; ``sizes[k]``: the bytes of message k's record;
+        ``ends[k]``: those of messages 0..k; ``sequence``: the first one's sequence
+        number (the next ones count up, modulo 2**32).
         """
         n = len(datas)
+        first, last = int(stamps.min()), int(stamps.max())
         stats = self._stats
         if stats.message_count == 0 or first < stats.message_start_time:
             stats.message_start_time = first
@@ -163,20 +201,19 @@ class ChunkAppender:
         index = chunk.message_indices.get(channel_id)
         if index is None:
             index = chunk.message_indices[channel_id] = PackedIndex(channel_id, [])
-        at = out.tell() - base  # + ends[k - 1]: where message k starts
-        index.records.append((times[0], at + base))
-        index.records.extend(zip(times[1:], map(at.__add__, ends), strict=False))
-        if sequence + n <= U32:
-            sequences: Iterable[int] = range(sequence, sequence + n)
-        else:
-            sequences = [(sequence + k) & U32 for k in range(n)]
+        # Where each record starts in the chunk: its end less its size.
+        starts = ends - sizes
+        starts += out.tell()
+        index.add_run(stamps, starts)
+        # The record heads of the run at once, as ``_HEAD`` would pack each.
+        heads = np.empty(n, _HEAD_DTYPE)
+        heads["opcode"] = _OPCODE
+        heads["length"] = sizes - (MESSAGE_OVERHEAD - 22)
+        heads["channel"] = channel_id
+        heads["sequence"] = (np.arange(n, dtype=np.uint64) + (sequence & U32)) & U32
+        heads["log_time"] = stamps
+        heads["publish_time"] = stamps
         parts: list[bytes] = [b""] * (2 * n)
-        parts[::2] = [
-            _HEAD(_OPCODE, 22 + len(d), channel_id, s, t, t)
-            for d, s, t in zip(datas, sequences, times, strict=True)
-        ]
+        parts[::2] = heads.view(f"V{_HEAD_DTYPE.itemsize}").tolist()
         parts[1::2] = datas
         out.write(b"".join(parts))
-
-
-_OVERHEAD_PLUS: Final = MESSAGE_OVERHEAD.__add__
