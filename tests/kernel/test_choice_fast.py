@@ -12,6 +12,7 @@ must make them differ.
 
 from __future__ import annotations
 
+import functools
 import inspect
 import random
 from collections.abc import Callable, Generator
@@ -24,9 +25,10 @@ from hypothesis import strategies as st
 from yamabico.fuzz.scenario import FuzzScenario, build_machine
 from yamabico.fuzz.strategies import machines as fuzz_machines
 from yamabico.kernel import SVC, Choice, Context, Machine, Send, Wait, burst, choicefast
-from yamabico.kernel.choice import ScheduleChooser
+from yamabico.kernel.choice import ScheduleChooser, choose
 from yamabico.sim.build import build
 from yamabico.sim.builtins import load
+from yamabico.sim.faults import faulting_at
 from yamabico.sim.scenario import load_text
 
 from .test_fast_path import _Batches, final_state
@@ -217,11 +219,20 @@ def test_the_maze_with_declared_faults_asks_the_same_choices(seed: int) -> None:
     assert {"latency", "fault"} <= kinds
 
 
-def test_run_ahead_across_a_tie_is_caught(monkeypatch: pytest.MonkeyPatch) -> None:
+@pytest.mark.parametrize(
+    ("test", "copies"),
+    [
+        ("end < horizon\n", 1),  # the held step's test
+        ("end < horizon and count < budget", 7),  # at each SVC and switch (and the docstring)
+    ],
+)
+def test_run_ahead_across_a_tie_is_caught(
+    monkeypatch: pytest.MonkeyPatch, test: str, copies: int
+) -> None:
     """A planted fault: a burst that runs ahead to a busy end tied with the heap's head."""
     source = inspect.getsource(burst)
-    mutant = source.replace("end < horizon\n", "end <= horizon\n")
-    assert mutant.count("end <= horizon") == 2
+    mutant = source.replace(test, test.replace("<", "<=", 1))
+    assert mutant.count("end <= horizon") == copies
     space: dict[str, Any] = {"__name__": "yamabico.kernel.burst_mutant"}
     exec(compile(mutant, burst.__file__, "exec"), space)
     monkeypatch.setattr(choicefast, "run_burst", space["run_burst"])
@@ -244,3 +255,58 @@ def test_the_order_choice_is_built_once_per_set_of_keys() -> None:
     for c in orders:
         assert by_options.setdefault(c.options, c) is c
         assert c.label == "order " + "|".join(sorted(c.options))
+
+
+class _Pruning(_Recording):
+    """Stops the machine at the ``at``-th choice it is asked, as the explorer prunes,
+    after reading the event count and flushing the sink as its follower does."""
+
+    def __init__(self, at: int) -> None:
+        super().__init__(lambda choice: 0)
+        self.at = at
+
+    def choose(self, choice: Choice) -> int:
+        pick = super().choose(choice)
+        m = self.machine
+        if m is not None and len(self.asked) == self.at:
+            m.flush()
+            m.stop("pruned")
+        return pick
+
+
+@pytest.mark.parametrize("at", [1, 2])
+@pytest.mark.parametrize("svc", [4, 5, 6, 7])  # the SVCs stepped to in the chain or at a switch
+def test_a_choice_asked_inside_a_program_step_stops_the_run_where_it_did(at: int, svc: int) -> None:
+    """A fault choice asked while a program is stepped (``faults.processes``, the
+    program wrapper ``faulting_at``) reads the event count, flushes and may stop the
+    run: the burst has written its state back by then and stops at its next test."""
+    runs = []
+    for fast in (True, False):
+        sink = _Batches()
+        m = Machine(sink=sink)
+        m.fast = fast
+        chooser = _Pruning(at)
+        chooser.machine = m
+        m.chooser = chooser
+        m.add_pu("a", pool_bytes=4096)
+        fault = Choice("fault", "ping svc", ("none", "fault"))
+        ask = functools.partial(choose, m, fault)
+        m.add_process("a", 1, "ping", faulting_at(_pinger, svc, ask), priority=2)
+        m.add_process("a", 2, "pong", faulting_at(_ponger, svc + 1, ask), priority=1)
+        reason = m.run(10**9)
+        runs.append((reason, final_state(m), chooser.asked, sink.batches))
+    assert runs[0] == runs[1]
+    assert runs[0][0] == "pruned"
+
+
+def _pinger(ctx: Context) -> Gen:
+    yield Send(2, b"\x00abc")
+    while True:
+        msg = yield Wait()
+        yield Send(msg.sender, msg.data)
+
+
+def _ponger(ctx: Context) -> Gen:
+    while True:
+        msg = yield Wait()
+        yield Send(msg.sender, msg.data)

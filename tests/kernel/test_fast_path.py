@@ -16,7 +16,7 @@ from hypothesis import HealthCheck, given, settings
 
 from yamabico.fuzz.scenario import FuzzScenario, build_machine
 from yamabico.fuzz.strategies import machines as fuzz_machines
-from yamabico.kernel import Alarm, Compute, Context, CostModel, Machine, Send, Wait
+from yamabico.kernel import Alarm, Compute, Context, CostModel, Machine, Send, Wait, burst
 from yamabico.trace import ListSink
 
 
@@ -208,3 +208,59 @@ def test_a_remote_reply_wakes_its_sender_across_the_link() -> None:
 
     events = _both_ways(build, 20_000)
     assert [e for e in events if _kind(e) == "link_rx"]
+
+
+def _pingpong(m: Machine, stop_at: int = 0) -> None:
+    """Two processes of one PU bounce a message: one burst runs the whole exchange.
+
+    With ``stop_at``, the sender stops the machine from inside its program at that
+    step, as a signal's handler (``interrupt_guard``) would at any moment.
+    """
+
+    def ping(ctx: Context) -> Any:
+        yield Send(2, b"\x00abc")
+        steps = 0
+        while True:
+            msg = yield Wait()
+            yield Compute(100)
+            steps += 1
+            if steps == stop_at:
+                m.stop("interrupted")
+            yield Send(msg.sender, msg.data)
+
+    def pong(ctx: Context) -> Any:
+        while True:
+            msg = yield Wait()
+            yield Compute(100)
+            yield Send(msg.sender, msg.data)
+
+    m.add_pu("a", pool_bytes=4096)
+    m.add_process("a", 1, "ping", ping, priority=2)
+    m.add_process("a", 2, "pong", pong, priority=1)
+
+
+def test_long_bursts_are_cut_into_the_plain_loops_batches() -> None:
+    """A burst that runs ahead for ~40,000 events flushes exactly where the plain loop
+    does (its budget bounds the record buffer): the same batches, the same count off."""
+    runs = []
+    for fast, trace in ((True, True), (False, True), (True, False)):
+        sink = _Batches() if trace else None
+        m = Machine(sink=sink, trace=trace)
+        m.fast = fast
+        _pingpong(m)
+        reason = m.run(400_000)
+        runs.append((reason, final_state(m), sink.batches if sink is not None else None))
+    assert runs[0] == runs[1]
+    assert runs[2][:2] == runs[0][:2]
+    batches = runs[0][2]
+    assert batches is not None and len(batches) >= 3  # flushed at least twice before its end
+
+
+def test_a_stop_from_outside_the_run_is_seen_within_a_burst() -> None:
+    """A stop that no SVC asks for (a signal's handler) ends even a run that is one
+    burst, within ``_LOOK`` events of the moment it was asked."""
+    for trace in (True, False):
+        m = Machine(sink=ListSink() if trace else None, trace=trace)
+        _pingpong(m, stop_at=50)
+        assert m.run(10**12, max_events=10**9) == "interrupted"
+        assert 50 * 10 < m.events_emitted < 50 * 11 + burst._LOOK

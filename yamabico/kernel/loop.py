@@ -4,7 +4,8 @@ Discussion: the plain loop (``Machine._loop`` with ``fast=False``) pops an actio
 calls it and settles the dispatcher; the end of a busy period is the action
 ``Machine._busy_done``, which calls ``Machine._advance``: let the pending SVC take
 effect, step the program to its next SVC, schedule the end of that SVC's cost.
-Here the end of a busy period is handed to :func:`burst.run_burst`, which does
+Here the end of a busy period is handed to :func:`burst.run_burst` (compiled for a
+machine without a chooser, ``kernel/specialize.py``), which does
 that step and then goes on with the same PU for as long as nothing else could
 come first (``kernel/burst.py``); every other action is called as in the plain
 loop. The checks before each pop (a stop, ``max_events``, the duration) and the
@@ -21,10 +22,10 @@ import heapq
 from typing import TYPE_CHECKING, Final
 
 from yamabico.kernel import transport
-from yamabico.kernel.burst import run_burst
 from yamabico.kernel.fast import arrive as fast_arrive
 from yamabico.kernel.fast import rcs_send as fast_rcs_send
 from yamabico.kernel.settle import settle_fast
+from yamabico.kernel.specialize import run_burst_plain, run_burst_quiet
 
 if TYPE_CHECKING:
     from yamabico.kernel.machine import Machine
@@ -43,6 +44,7 @@ def fast_loop(m: Machine, until_us: int, limit: int) -> str:
     flush_at = m._flush_at
     rcs_send = transport.rcs_send
     arrive = transport.arrive
+    burst = run_burst_plain if trace else run_burst_quiet
     while True:
         if m._stop_reason is not None:
             return m._stop_reason
@@ -59,7 +61,7 @@ def fast_loop(m: Machine, until_us: int, limit: int) -> str:
             proc, token = args
             if token == proc.token and not proc.faulted:
                 proc.busy_end = None
-                run_burst(m, proc, now, until_us, limit)
+                burst(m, proc, now, until_us, limit)
         elif action is rcs_send:
             fast_rcs_send(*args)
         elif action is arrive:

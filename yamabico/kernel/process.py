@@ -66,8 +66,8 @@ class Process:
         "current_buf",
         "faulted",
         "gen",
+        "hot",
         "pending",
-        "pending_kind",
         "pid",
         "priority",
         "program_name",
@@ -88,6 +88,12 @@ class Process:
         self.priority = ctx.priority
         self.program_name = getattr(program, "__qualname__", repr(program))
         self.gen: Generator[SVC, Any, None] = program(ctx)
+        # What a burst reads of the process it switches to, in one load (kernel/burst.py).
+        self.hot: tuple[int, Callable[[Any], Any], Address] = (
+            self.pid,
+            self.gen.send,
+            self.address,
+        )
         # Invariant: state is one of the paper's three; it changes only with a `state` event.
         self.state: str = ACTIVE
         self.queue: deque[Queued] = deque()
@@ -95,9 +101,6 @@ class Process:
         # until the next Wait ("freed after the message is processed by the receiver").
         self.current_buf: int | None = None
         self.pending: SVC | None = None  # the SVC whose cost is being paid
-        # (pending, kind, destination) as the fast path's burst classified it, so the
-        # burst that carries it out need not again (kernel/burst.py); checked by `is`.
-        self.pending_kind: tuple[Any, Any, Any] | None = None
         self.resume: Any = None  # the value to send into the generator next
         self.receiving = False  # blocked in Wait: take the queue head when dispatched
         self.remaining_us = 0  # CPU time still owed before `pending` takes effect
