@@ -33,11 +33,17 @@ its end, and carries out its effect there. ``entering`` says that the cost is pa
 already: the SVC pending when the burst began, or one carried on after a held
 run-ahead. The run-ahead test is ``end < horizon and count < budget``: ``horizon``
 is the head of the heap (or just after the duration), lowered below every instant
-when something outside the burst stopped the run or marked a PU; ``budget`` is
-``max_events``, lowered so that the record buffer cannot outgrow its flush size
-before the test fails. A failed test goes to the *held* step after the chain, which
-does what the plain loop would: settle, flush, let a tie won on the insertion number
-go on, or push the end on the heap.
+when code outside the burst (a handler, the sink, a chooser) stopped the run or
+marked a PU; ``budget`` is ``max_events``, lowered so that the record buffer cannot
+outgrow its flush size before the test fails, and to at most ``_LOOK`` events on, so
+that a stop asked from outside the run's code (a signal's handler) is seen within
+them. A failed test goes to the *held* step after the chain, which does what the
+plain loop would: settle, flush, let a tie won on the insertion number go on, or
+push the end on the heap. With a chooser, a program step is outside code too (a
+fault choice is asked from a program wrapper, ``sim/faults.py``): the clock and the
+count are written back before it, and a flush or a stop in it parks the next end.
+The machines without a chooser run this function compiled without the ``trace`` and
+``chooser`` tests they never pass (``kernel/specialize.py``).
 
 Each insertion number is taken when the plain loop would take it, so whatever is
 scheduled later keeps its place, and ``now_us`` is the same at every step.
