@@ -71,13 +71,15 @@ def _is_test(node: ast.expr, name: str, op: type) -> bool:
     )
 
 
-def _specialized(burst: Callable[..., None], *, trace: bool) -> Callable[..., None]:
+def _specialized(burst: Callable[..., None], name: str, *, trace: bool) -> Callable[..., None]:
     """``burst`` compiled again for a machine without a chooser, with or without records.
 
     The same source, its line numbers kept, with the statements such a machine never
     runs removed by :class:`_Specialize`, so that it does not test ``trace`` at each
-    event nor ``chooser`` at each step. Where the source cannot be read (a frozen
-    install), ``burst`` itself, which tests both.
+    event nor ``chooser`` at each step. It is defined as ``name`` in ``burst``'s own
+    module, so that it reads the same globals (a test that patches one patches all).
+    Where the source cannot be read (a frozen install), ``burst`` itself, which tests
+    both.
     """
     try:
         lines, first = inspect.getsourcelines(burst)
@@ -86,13 +88,16 @@ def _specialized(burst: Callable[..., None], *, trace: bool) -> Callable[..., No
     tree = ast.parse("".join(lines))
     ast.increment_lineno(tree, first - 1)
     tree = ast.fix_missing_locations(_Specialize(trace=trace).visit(tree))
-    space = dict(burst.__globals__)
+    function = tree.body[0]
+    assert isinstance(function, ast.FunctionDef)
+    function.name = name
+    space = burst.__globals__
     exec(compile(tree, burst.__code__.co_filename, "exec"), space)
-    done: Callable[..., None] = space[burst.__name__]
+    done: Callable[..., None] = space[name]
     return done
 
 
 #: :func:`run_burst` for a machine without a chooser (``kernel/loop.py``).
-run_burst_plain: Final = _specialized(run_burst, trace=True)
+run_burst_plain: Final = _specialized(run_burst, "run_burst_plain", trace=True)
 #: The same with tracing off (``Machine(trace=False)``).
-run_burst_quiet: Final = _specialized(run_burst, trace=False)
+run_burst_quiet: Final = _specialized(run_burst, "run_burst_quiet", trace=False)
