@@ -10,19 +10,19 @@ feeds only its own events from there, and its event Structs are built from there
 only. The verdict is the one of ``verify`` over the whole run by construction
 (``tests/explore/test_audit.py`` compares them, a planted fault included).
 
-A copy is not free (``copy.deepcopy`` of the checker: 1.4 ms on a 3-PU machine,
-2.5-5.4 ms into the built-in maze's run) while an event costs the verifier ~4 us,
-so a copy is taken only where at least ``MIN_SHARED`` events come before the point,
-and at most ``MAX_COPIES`` per run: it pays on long runs (a robot's: a child of a
-lossy maze's 39,000-event run, branching half-way or later, took 1.2-1.4x less time
-with its parent's copy) and is skipped on the short ones of a generated machine. A
-copy lives in one process: nodes handed to another worker go without it and are
-audited whole (the same verdict).
+A copy is not free (``Checker.copy``, written out field by field: 0.08-0.14 ms into
+the built-in maze's run, 20-40x less than ``copy.deepcopy``'s 1.6-5.6 ms) while an
+event costs the verifier ~3-4 us, so a copy is taken only where at least
+``MIN_SHARED`` events come before the point, and at most ``MAX_COPIES`` per run: it
+pays on long runs (a robot's: a child of a lossy maze's 39,000-event run, branching
+half-way or later, took 1.2-1.4x less time with its parent's copy, when a copy was a
+deep copy) and is skipped on the short ones of a generated machine. A copy lives in
+one process: nodes handed to another worker go without it and are audited whole (the
+same verdict).
 """
 
 from __future__ import annotations
 
-import copy
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any, Final
@@ -54,7 +54,7 @@ class Snapshot:
         """A checker in this state for one child (the last one takes it itself)."""
         if self.uses > 1:
             self.uses -= 1
-            return copy.deepcopy(self.checker)
+            return self.checker.copy()
         self.uses = 0
         return self.checker
 
@@ -83,7 +83,7 @@ def audit(
     for mark in marks:
         checker.feed(events[at : mark - first])
         at = mark - first
-        copies[mark] = copy.deepcopy(checker)
+        copies[mark] = checker.copy()
     checker.feed(events[at:])
     report = checker.report()
     if not report.complete and report.problem is None:  # as verify() says it

@@ -31,7 +31,7 @@ from yamabico.trace.events import (
     State,
     Svc,
 )
-from yamabico.verify import buffers, hierarchy, messages, procs, progress
+from yamabico.verify import buffers, copying, hierarchy, messages, procs, progress
 from yamabico.verify import invariants as inv
 from yamabico.verify.ids import UsedIds
 from yamabico.verify.occupancy import Occupancy
@@ -91,6 +91,16 @@ class Checker:
         self.progress = progress.Progress()
         progress.register(self)  # its handlers run after the ones above
 
+    def copy(self) -> Checker:
+        """An independent checker in this one's state: feeding either leaves the other as it was.
+
+        What the explorer hands a child run at its branch point (``yamabico.verify.copying``:
+        a deep copy written out, 17-42x faster than ``copy.deepcopy`` in docs/explore.md).
+        """
+        twin = Checker.__new__(Checker)
+        copying.copy_checker(self, twin)
+        return twin
+
     # -- recording -----------------------------------------------------------------
 
     def fail(self, which: int, seq: int, t: int, pu: str, pid: int | None, message: str) -> None:
@@ -116,12 +126,11 @@ class Checker:
         expect = self.next_seq
         now = self.now
         n = self.events
+        first = n + 1
         ended = self.end is not None
-        last = self.last
+        ev: Event | None = self.last  # (the loop's variables outlive it: the count, the last)
         try:
-            for ev in events:
-                n += 1
-                last = ev
+            for n, ev in enumerate(events, first):
                 seq = ev.seq
                 if seq != expect:
                     self._seq_jump(ev, expect, first=n == 1)
@@ -142,13 +151,14 @@ class Checker:
                     now = self.now
                 if ended:
                     self._after_end(ev)
-                table[type(ev)](self, ev)
-                if not ended and self.end is not None:
+                kind = type(ev)
+                table[kind](self, ev)
+                if kind is RunEnd:  # (only its handler sets self.end)
                     ended = True
         finally:
             self.next_seq = expect
             self.events = n
-            self.last = last
+            self.last = ev
 
     def _seq_jump(self, ev: Event, expect: int, *, first: bool) -> None:
         seq = ev.seq
@@ -207,7 +217,16 @@ class Checker:
         unit.dirty = False
         run = unit.running
         if check and unit.active:
-            procs.check_dispatch(self, unit, t0)
+            # priority-dispatch holds unless an active process outranks the running one
+            # (or none runs): only then is the rule asked to say why
+            if run is None:
+                procs.check_dispatch(self, unit, t0)
+            else:
+                top = run.priority
+                for p in unit.active.values():
+                    if p.priority > top:
+                        procs.check_dispatch(self, unit, t0)
+                        break
         if run is not unit.boundary_proc:
             prev = unit.boundary_proc
             if prev is not None:
