@@ -104,6 +104,15 @@ def test_sleep_sets_on_machines_full_of_ties(plan: list[list[tuple[int, int]]], 
     assert reduced.failing_states == brute.failing_states
 
 
+def test_a_run_cut_by_sleep_sets_keeps_the_footprints_its_children_need() -> None:
+    """A cut run's children are put to sleep with the footprints of the stretches
+    before the cut; once they were dropped with the run's events (a KeyError)."""
+    limits = Limits(max_deviations=None, max_runs=400, keep_going=True)
+    reduced = dfs(_tied_target([[(1, 0)], [(2, 2)], [(0, 2)]], 301), limits, reduce=True)
+    assert reduced.runs == 400
+    assert reduced.pruned > 0
+
+
 def test_the_reduction_prunes_on_a_machine_with_independent_ties() -> None:
     from tests.explore.races import two_senders
 

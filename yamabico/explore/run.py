@@ -268,8 +268,8 @@ def run_once(
         n = machine.events_emitted
         return Outcome(points, n, "crash", "crash", ("kernel-error",), repr(exc))
     n = machine.events_emitted
-    if reason == "pruned":
-        return Outcome(points, n, reason, "", (), pruned=True)
+    if reason == "pruned":  # its children need the stretches up to the cut (read there)
+        return Outcome(points, n, reason, "", (), pruned=True, footprints=recorder.footprints)
     if follower is not None:
         recorder.read_stretches(len(points))  # the rest, the last up to the end
     batches = sink.batches()
