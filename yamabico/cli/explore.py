@@ -14,13 +14,17 @@ import hashlib
 import json
 import sys
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import click
 
 from yamabico.cli.options import cluster_option, ledger_option, quiet_option, workers_option
 from yamabico.cli.record import _fuzz_scenario_text
 from yamabico.errors import YamabicoError
+
+if TYPE_CHECKING:
+    from yamabico.explore.checkpoint import Checkpointer
+    from yamabico.explore.search import Progress
 
 EXIT_OK = 0
 EXIT_FAILED = 1
@@ -131,8 +135,20 @@ def _summary(stats: Any, strategy: str, limits: Any) -> dict[str, Any]:
     help="Run nothing if the ledger says this exploration passed, with this configuration "
     "and code.",
 )
+@click.option(
+    "--save-every",
+    type=click.FloatRange(min=0.0, min_open=True),
+    default=None,
+    metavar="SECONDS",
+    help="Save the exploration's progress this often (default 10) in OUT, so that "
+    "--resume continues one stopped midway.",
+)
 @click.option("--keep-going", is_flag=True, help="Do not stop at the first failure.")
-@click.option("--force", is_flag=True, help="Replace an existing counterexample file.")
+@click.option(
+    "--force",
+    is_flag=True,
+    help="Replace an existing counterexample file, or a saved exploration that cannot be resumed.",
+)
 @click.option("--json", "as_json", is_flag=True, help="Print the summary as JSON.")
 @workers_option
 @cluster_option
@@ -149,6 +165,7 @@ def explore_cmd(
     props_files: tuple[Path, ...],
     ledger_path: Path | None,
     resume: bool,
+    save_every: float | None,
     keep_going: bool,
     force: bool,
     as_json: bool,
@@ -203,11 +220,27 @@ def explore_cmd(
         if before is not None:
             _report_resumed(before, ledger_file, as_json=as_json, quiet=quiet)
             raise click.exceptions.Exit(EXIT_OK)
-    with open_engine(workers, cluster=cluster) as engine:
-        if strategy == "dfs":
-            stats = dfs(target, limits, engine=engine)
-        else:
-            stats = sample(target, limits, seed=seed, strategy=strategy, engine=engine)
+    saving = _checkpointer(Path(out_dir), key, save_every)
+    start = _saved_progress(saving, resume=resume, force=force)
+    if start is not None and not as_json and not quiet:
+        click.echo(f"resuming {key[1]} after {start.runs} runs ({saving.path})")
+    try:
+        with open_engine(workers, cluster=cluster) as engine:
+            if strategy == "dfs":
+                stats = dfs(target, limits, engine=engine, start=start,
+                            on_progress=saving.offer, pause_s=saving.every_s)  # fmt: skip
+            else:
+                stats = sample(target, limits, seed=seed, strategy=strategy, engine=engine,
+                               start=start, on_progress=saving.offer)  # fmt: skip
+    except KeyboardInterrupt:
+        if saving.save():
+            click.echo(
+                f"interrupted: {saving.latest.runs if saving.latest else 0} runs saved in "
+                f"{saving.path}; the same command with --resume goes on from there",
+                err=True,
+            )
+        raise
+    saving.discard()
     summary = _summary(stats, strategy, limits)
     files = None
     if stats.failures:
@@ -279,6 +312,38 @@ def _ledger_key(
         h.update(b"\0")
     h.update(repr((limits, duration_us)).encode())
     return h.hexdigest()[:16], f"{strategy} seed {seed}"
+
+
+def _checkpointer(out_dir: Path, key: tuple[str, str], every_s: float | None) -> Checkpointer:
+    """Where this exploration's progress is saved (``yamabico.explore.checkpoint``)."""
+    from yamabico.explore.checkpoint import SAVE_EVERY_S, Checkpointer, Key
+    from yamabico.fleet.ledger import source_commit
+
+    k = Key(key[0], key[1], source_commit())
+    return Checkpointer(out_dir / k.file_name(), k, every_s=every_s or SAVE_EVERY_S)
+
+
+def _saved_progress(saving: Checkpointer, *, resume: bool, force: bool) -> Progress | None:
+    """The progress to resume from, or None to explore from the start.
+
+    A saved exploration is never replaced unasked: without ``--resume`` it is an
+    error, and so is one that cannot be resumed, unless ``--force``.
+    """
+    if not saving.path.exists():
+        return None
+    if not resume:
+        if force:
+            return None
+        raise YamabicoError(
+            f"{saving.path} holds this exploration stopped midway: --resume goes on from "
+            "there, --force explores from the start"
+        )
+    try:
+        return saving.load()
+    except YamabicoError:
+        if force:
+            return None
+        raise
 
 
 def _passed_before(ledger_file: Path, key: tuple[str, str]) -> Any:

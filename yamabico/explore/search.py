@@ -26,7 +26,7 @@ the number of workers.
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, TypeVar
 
@@ -118,12 +118,36 @@ def _left(limits: Limits, t0: float) -> float | None:
     return max(0.0, limits.time_limit_s - (time.monotonic() - t0))
 
 
-def _map(engine: Engine | None, fn: Callable[[U], R], units: Sequence[U]) -> Iterator[R]:
+def _map(engine: Engine | None, fn: Callable[[U], R], units: Iterable[U]) -> Iterator[R]:
     return map(fn, units) if engine is None else engine.map(fn, units)
 
 
 # A slot of the preorder: a node not explored yet, or runs already made, in order.
-_Slot = Node | list[Run]
+Slot = Node | list[Run]
+
+
+@dataclass(slots=True)
+class Progress:
+    """Where an exploration stands between two rounds: all that resuming it needs.
+
+    ``dfs``: the preorder's slots (the runs made and the nodes not explored yet, in
+    the order one worker takes them). ``random``/``pct``: the runs of the units done,
+    one list per unit, in index order (run ``i`` depends on its index only, so the
+    next unit starts at the number of runs kept).
+    """
+
+    slots: list[Slot]
+    units: int  # units of work run so far
+    elapsed_s: float  # the exploration's time so far, every stretch of it
+
+    @property
+    def runs(self) -> int:
+        """The runs made so far."""
+        return sum(len(s) for s in self.slots if not isinstance(s, Node))
+
+
+#: Called at the end of each round with the exploration's progress.
+OnProgress = Callable[[Progress], None]
 
 
 def dfs(
@@ -133,6 +157,9 @@ def dfs(
     reduce: bool = True,
     engine: Engine | None = None,
     budget: int | None = None,
+    start: Progress | None = None,
+    on_progress: OnProgress | None = None,
+    pause_s: float | None = None,
 ) -> Stats:
     """Every schedule within ``limits.max_deviations`` of the default, depth first.
 
@@ -149,12 +176,18 @@ def dfs(
     ``MAX_BUDGET``), explored in rounds; on one worker it is one unit. Either way
     the runs are counted in the preorder one worker takes, and the result is the
     same.
+
+    ``start`` resumes a saved exploration (its slots, as ``on_progress`` was given
+    them); ``on_progress`` is called after each round; ``pause_s`` ends a round once
+    its units have run that long, so that one worker's exploration has rounds too.
+    Neither changes what is found: the preorder is the same, only cut elsewhere.
     """
     t0 = time.monotonic()
     reduce = reduce and limits.max_deviations is None  # sleep sets lose states under a bound
     workers = 1 if engine is None else engine.workers
-    slots: list[_Slot] = [Node([], {})]
-    stats = Stats()
+    slots: list[Slot] = list(start.slots) if start is not None else [Node([], {})]
+    stats = Stats(units=start.units if start is not None else 0)
+    before_s = start.elapsed_s if start is not None else 0.0
     size = budget if budget is not None else (None if workers == 1 else 1)
     while True:
         wanted = _wanted(slots, limits)
@@ -166,7 +199,7 @@ def dfs(
         groups = groups[: len(caps)]
         units = [
             DfsUnit(target, tuple(n for i, _ in g if isinstance(n := slots[i], Node)), cap,
-                    limits.max_deviations, limits.keep_going, reduce, left)
+                    limits.max_deviations, limits.keep_going, reduce, left, pause_s)
             for g, cap in zip(groups, caps, strict=True)
         ]  # fmt: skip
         stats.units += len(units)
@@ -176,8 +209,10 @@ def dfs(
         slots = _splice(slots, placed)
         if budget is None and size is not None:
             size = min(MAX_BUDGET, size * 2)
+        if on_progress is not None:
+            on_progress(Progress(slots, stats.units, before_s + time.monotonic() - t0))
     _count(stats, slots, limits)
-    stats.elapsed_s = time.monotonic() - t0
+    stats.elapsed_s = before_s + time.monotonic() - t0
     return stats
 
 
@@ -204,7 +239,7 @@ def _caps(
     return caps
 
 
-def _wanted(slots: list[_Slot], limits: Limits) -> list[tuple[int, int]]:
+def _wanted(slots: list[Slot], limits: Limits) -> list[tuple[int, int]]:
     """The nodes one worker would still explore before it stops: (slot, runs before it).
 
     The runs before a node are a lower bound: a node not explored yet counts one.
@@ -243,8 +278,8 @@ def _groups(wanted: list[tuple[int, int]], n: int, size: int | None) -> list[lis
     return out
 
 
-def _splice(slots: list[_Slot], placed: dict[int, Part]) -> list[_Slot]:
-    out: list[_Slot] = []
+def _splice(slots: list[Slot], placed: dict[int, Part]) -> list[Slot]:
+    out: list[Slot] = []
     for i, slot in enumerate(slots):
         if i not in placed:
             out.append(slot)
@@ -256,7 +291,7 @@ def _splice(slots: list[_Slot], placed: dict[int, Part]) -> list[_Slot]:
     return out
 
 
-def _count(stats: Stats, slots: list[_Slot], limits: Limits) -> None:
+def _count(stats: Stats, slots: list[Slot], limits: Limits) -> None:
     """Count the runs in preorder up to where one worker stops; complete if nothing is left.
 
     A node is left unexplored before that point only when the time ran out.
@@ -273,32 +308,51 @@ def _count(stats: Stats, slots: list[_Slot], limits: Limits) -> None:
 
 
 def sample(
-    target: Target, limits: Limits, *, seed: int, strategy: str, engine: Engine | None = None
+    target: Target,
+    limits: Limits,
+    *,
+    seed: int,
+    strategy: str,
+    engine: Engine | None = None,
+    start: Progress | None = None,
+    on_progress: OnProgress | None = None,
 ) -> Stats:
     """``random`` or ``pct`` runs under ``seed`` until a limit (``max_runs`` default 100).
 
     Run ``i`` draws from its own generator (``units.run_rng``): the runs are the same
-    whichever worker makes them.
+    whichever worker makes them. ``start`` and ``on_progress`` are as in :func:`dfs`
+    (``on_progress`` is called after each unit).
     """
     t0 = time.monotonic()
-    stats = Stats()
+    done = [s for s in start.slots if not isinstance(s, Node)] if start is not None else []
+    stats = Stats(units=start.units if start is not None else 0)
+    before_s = start.elapsed_s if start is not None else 0.0
+    for runs in done:
+        for run in runs:
+            stats.note(run)
     total = limits.max_runs if limits.max_runs is not None else 100
     workers = 1 if engine is None else engine.workers
-    chunk = total if workers == 1 else max(1, min(SAMPLE_CHUNK, -(-total // (workers * 4))))
-    left = _left(limits, t0)
-    units = [
-        SampleUnit(target, strategy, seed, first, min(chunk, total - first),
-                   2 if limits.max_deviations is None else limits.max_deviations,
-                   limits.keep_going, left)
-        for first in range(0, total, chunk)
-    ]  # fmt: skip
-    for runs in _map(engine, sample_runs, units):
+    per = MAX_BUDGET if workers == 1 else min(SAMPLE_CHUNK, -(-total // (workers * 4)))
+    chunk = max(1, min(per, total))
+    first_index = sum(len(runs) for runs in done)
+
+    def units() -> Iterator[SampleUnit]:
+        """The units left, each told the time left when the engine takes it."""
+        for first in range(first_index, total, chunk):
+            yield SampleUnit(target, strategy, seed, first, min(chunk, total - first),
+                             2 if limits.max_deviations is None else limits.max_deviations,
+                             limits.keep_going, _left(limits, t0))  # fmt: skip
+
+    for runs in _map(engine, sample_runs, units()):
         stats.units += 1
         for run in runs:
             if _stops(stats, limits):
                 break
             stats.note(run)
+        done.append(runs)
+        if on_progress is not None:
+            on_progress(Progress([*done], stats.units, before_s + time.monotonic() - t0))
         if _stops(stats, limits) or (limits.time_limit_s is not None and _left(limits, t0) == 0):
             break
-    stats.elapsed_s = time.monotonic() - t0
+    stats.elapsed_s = before_s + time.monotonic() - t0
     return stats

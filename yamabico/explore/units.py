@@ -54,6 +54,9 @@ class DfsUnit:
     keep_going: bool
     reduce: bool
     time_limit_s: float | None = None
+    #: hand the nodes not reached back after this long, so that the explorer can save
+    #: its progress (``yamabico.explore.checkpoint``); the exploration goes on
+    pause_s: float | None = None
 
 
 #: Per node of a unit: its runs in preorder, then the nodes not reached (in order).
@@ -169,7 +172,8 @@ def explore_nodes(unit: DfsUnit) -> list[Part]:
     """The worker's function: the subtrees of the unit's nodes, depth first, within budget.
 
     Stops after the first failing run unless ``keep_going`` (nothing after it in
-    preorder is needed), at the budget, or at the time limit.
+    preorder is needed), at the budget, at the time limit, or at the pause (after at
+    least one run, so that every round makes progress).
     """
     t0 = time.monotonic()
     parts: list[Part] = []
@@ -183,9 +187,11 @@ def explore_nodes(unit: DfsUnit) -> list[Part]:
         stack = [first]
         while stack:
             over_budget = unit.budget is not None and spent >= unit.budget
-            over_time = unit.time_limit_s is not None and time.monotonic() - t0 >= unit.time_limit_s
+            spent_s = time.monotonic() - t0
+            over_time = unit.time_limit_s is not None and spent_s >= unit.time_limit_s
+            pause = unit.pause_s is not None and spent_s >= unit.pause_s and spent > 0
             failed = bool(runs) and bool(runs[-1].failed) and not unit.keep_going
-            if over_budget or over_time or failed:
+            if over_budget or over_time or pause or failed:
                 stopped = True
                 break
             run, children = expand(unit.target, stack.pop(), unit.max_deviations, unit.reduce)

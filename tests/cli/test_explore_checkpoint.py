@@ -1,0 +1,105 @@
+"""``yamabico explore`` stopped by Ctrl-C saves its progress; ``--resume`` goes on from it
+and finds what one uninterrupted exploration finds; a save is never replaced unasked."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from tests.cli.test_explore_cli import run_main
+from yamabico.explore.checkpoint import SUFFIX, Checkpointer
+from yamabico.explore.search import Progress
+
+#: What a summary says of what was found (not how long it took nor in how many units).
+FOUND = ("runs", "pruned", "schedules", "final_states", "failures", "complete", "stopped_by",
+         "run_end", "transitions", "choice_points", "counterexample")  # fmt: skip
+
+
+def _interrupt_after(monkeypatch: pytest.MonkeyPatch, rounds: int) -> None:
+    """Ctrl-C once the exploration has reported ``rounds`` rounds of progress."""
+    offer = Checkpointer.offer
+    seen: list[int] = []
+
+    def offer_then_interrupt(self: Checkpointer, progress: Progress) -> None:
+        offer(self, progress)
+        seen.append(progress.runs)
+        if len(seen) == rounds:
+            raise KeyboardInterrupt
+
+    monkeypatch.setattr(Checkpointer, "offer", offer_then_interrupt)
+
+
+def _found(out: str) -> dict[str, Any]:
+    summary = json.loads(out)
+    return {k: summary[k] for k in FOUND}
+
+
+@pytest.mark.parametrize(
+    "how",
+    [
+        ["--strategy", "random", "--max-runs", "150", "--seed", "4"],
+        ["--max-deviations", "3"],
+    ],
+)
+def test_an_interrupted_exploration_resumes_where_it_stopped(
+    how: list[str],
+    tmp_path: Path,
+    monkeypatch: pytest.MonkeyPatch,
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    args = ["explore", "relay", "--duration", "1", *how, "--json"]
+    code, out, _ = run_main([*args, "--out", str(tmp_path / "whole")], capsys)
+    assert code == 0
+    whole = _found(out)
+
+    out_dir = tmp_path / "cut"
+    run = [*args, "--out", str(out_dir), "--save-every", "1e-6"]
+    with monkeypatch.context() as m:
+        _interrupt_after(m, 2)
+        code, out, err = run_main(run, capsys)
+    assert code == 130 and out == ""
+    saved = sorted(out_dir.glob(f"*{SUFFIX}"))
+    assert len(saved) == 1
+    assert f"runs saved in {saved[0]}; the same command with --resume goes on" in err
+
+    # Without --resume the save is not explored over.
+    code, out, err = run_main(run, capsys)
+    assert (code, out) == (2, "") and err.count("\n") == 1
+    assert "--resume goes on from there, --force explores from the start" in err
+    assert saved[0].is_file()
+
+    code, out, _ = run_main([*run, "--resume"], capsys)
+    assert code == 0
+    assert _found(out) == whole  # what one pass finds, though it ran in two
+    assert not saved[0].exists()  # the exploration ended: its row is in the ledger
+
+
+def test_a_save_of_other_code_is_refused_unless_forced(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    run = ["explore", "relay", "--duration", "1", "--strategy", "random", "--max-runs", "40",
+           "--out", str(tmp_path), "--save-every", "1e-6", "--json"]  # fmt: skip
+    with monkeypatch.context() as m:
+        _interrupt_after(m, 1)
+        code, _, _ = run_main(run, capsys)
+    assert code == 130
+    with monkeypatch.context() as m:
+        m.setattr("yamabico.fleet.ledger.source_commit", lambda: "f" * 40)
+        code, out, err = run_main([*run, "--resume"], capsys)
+        assert (code, out) == (2, "") and err.count("\n") == 1
+        assert "was saved by other code" in err
+        code, out, _ = run_main([*run, "--resume", "--force"], capsys)
+    assert code == 0 and json.loads(out)["runs"] == 40  # explored from the start
+    assert not list(tmp_path.glob(f"*{SUFFIX}"))
+
+
+def test_a_short_exploration_saves_nothing(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    run = ["explore", "relay", "--duration", "1", "--max-deviations", "1", "--out", str(tmp_path)]
+    code, _, _ = run_main(run, capsys)
+    assert code == 0
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["ledger.sqlite"]
