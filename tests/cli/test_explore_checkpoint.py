@@ -4,6 +4,10 @@ and finds what one uninterrupted exploration finds; a save is never replaced una
 from __future__ import annotations
 
 import json
+import signal
+import subprocess
+import sys
+import time
 from pathlib import Path
 from typing import Any
 
@@ -103,3 +107,31 @@ def test_a_short_exploration_saves_nothing(
     code, _, _ = run_main(run, capsys)
     assert code == 0
     assert sorted(p.name for p in tmp_path.iterdir()) == ["ledger.sqlite"]
+
+
+def test_a_real_ctrl_c_saves_the_exploration(tmp_path: Path) -> None:
+    """The whole path of a Ctrl-C: the signal, click's abort, the save, exit 130."""
+    args = [sys.executable, "-m", "yamabico", "explore", "relay", "--duration", "1",
+            "--strategy", "random", "--max-runs", "100000", "--out", str(tmp_path),
+            "--save-every", "0.05"]  # fmt: skip
+    proc = subprocess.Popen(
+        args,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )
+    try:
+        deadline = time.monotonic() + 60
+        while not list(tmp_path.glob(f"*{SUFFIX}")) and proc.poll() is None:
+            assert time.monotonic() < deadline, "no progress saved within 60 s"
+            time.sleep(0.05)
+        proc.send_signal(signal.SIGINT)
+        out, err = proc.communicate(timeout=60)
+    finally:
+        proc.kill()
+    assert proc.returncode == 130, err
+    assert out == "" and "runs saved in" in err and "Traceback" not in err
+    (saved,) = tmp_path.glob(f"*{SUFFIX}")
+    assert saved.stat().st_size > 0
+    assert not list(tmp_path.glob("*.part"))  # each save renamed into place
