@@ -119,7 +119,7 @@ def _summary(stats: Any, strategy: str, limits: Any) -> dict[str, Any]:
     type=click.Path(file_okay=False),
     default="logs",
     show_default=True,
-    help="Where a counterexample is written.",
+    help="Where a counterexample, and the save of an exploration under way, is written.",
 )
 @click.option(
     "--props",
@@ -132,8 +132,8 @@ def _summary(stats: Any, strategy: str, limits: Any) -> dict[str, Any]:
 @click.option(
     "--resume",
     is_flag=True,
-    help="Run nothing if the ledger says this exploration passed, with this configuration "
-    "and code.",
+    help="Go on from this exploration's save in OUT if it stopped midway; run nothing if "
+    "the ledger says it passed, with this configuration and code.",
 )
 @click.option(
     "--save-every",
@@ -147,7 +147,8 @@ def _summary(stats: Any, strategy: str, limits: Any) -> dict[str, Any]:
 @click.option(
     "--force",
     is_flag=True,
-    help="Replace an existing counterexample file, or a saved exploration that cannot be resumed.",
+    help="Replace an existing counterexample file; explore from the start over a saved "
+    "exploration.",
 )
 @click.option("--json", "as_json", is_flag=True, help="Print the summary as JSON.")
 @workers_option
