@@ -173,10 +173,10 @@ def test_the_checkpointer_writes_when_due_beside_its_target(tmp_path: Path) -> N
     lazy = Checkpointer(path, KEY, every_s=3600.0)
     lazy.offer(Progress([Node([], {})], 1, 0.0))
     assert not path.exists()  # not due
-    assert lazy.save()  # Ctrl-C: saved at once, its folder made
+    assert lazy.save() == 0  # Ctrl-C: saved at once (no run yet), its folder made
     assert lazy.load().slots == [Node([], {})]
     eager = Checkpointer(path, KEY, every_s=1e-9)
-    assert not eager.save()  # nothing to save yet
+    assert eager.save() is None  # nothing to save yet
     eager.offer(Progress([Node([1], {})], 2, 0.0))
     assert eager.saves == 1
     assert eager.load().slots == [Node([1], {})]

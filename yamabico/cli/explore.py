@@ -234,10 +234,11 @@ def explore_cmd(
                 stats = sample(target, limits, seed=seed, strategy=strategy, engine=engine,
                                start=start, on_progress=saving.offer)  # fmt: skip
     except KeyboardInterrupt:
-        if saving.save():
+        saved = saving.save()
+        if saved is not None:
             click.echo(
-                f"interrupted: {saving.latest.runs if saving.latest else 0} runs saved in "
-                f"{saving.path}; the same command with --resume goes on from there",
+                f"interrupted: {saved} runs saved in {saving.path}; the same command with "
+                "--resume goes on from there",
                 err=True,
             )
         raise

@@ -192,10 +192,10 @@ class Checkpointer:
         if time.monotonic() >= self._due:
             self.save()
 
-    def save(self) -> bool:
-        """Write the latest progress now; False when there is none yet."""
+    def save(self) -> int | None:
+        """Write the latest progress now; the runs it holds (None when there is none yet)."""
         if self.latest is None:
-            return False
+            return None
         t0 = time.monotonic()
         try:
             self.path.parent.mkdir(parents=True, exist_ok=True)
@@ -205,7 +205,7 @@ class Checkpointer:
         now = time.monotonic()
         self._due = now + max(self.every_s, COST_FACTOR * (now - t0))
         self.saves += 1
-        return True
+        return self.latest.runs
 
     def discard(self) -> None:
         """Remove the saved progress (the exploration ended: its row is in the ledger)."""

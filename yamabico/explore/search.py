@@ -143,11 +143,23 @@ class Progress:
     @property
     def runs(self) -> int:
         """The runs made so far."""
-        return sum(len(s) for s in self.slots if not isinstance(s, Node))
+        return _runs_in(self.slots)
 
 
 #: Called at the end of each round with the exploration's progress.
 OnProgress = Callable[[Progress], None]
+
+
+def _runs_in(slots: list[Slot]) -> int:
+    return sum(len(s) for s in slots if not isinstance(s, Node))
+
+
+def _resume(start: Progress | None, first: list[Slot]) -> tuple[list[Slot], Stats, float]:
+    """The slots, the stats (its units counted) and the time so far of an exploration
+    resumed from ``start``, or of a new one whose slots are ``first``."""
+    if start is None:
+        return first, Stats(), 0.0
+    return list(start.slots), Stats(units=start.units), start.elapsed_s
 
 
 def dfs(
@@ -185,9 +197,7 @@ def dfs(
     t0 = time.monotonic()
     reduce = reduce and limits.max_deviations is None  # sleep sets lose states under a bound
     workers = 1 if engine is None else engine.workers
-    slots: list[Slot] = list(start.slots) if start is not None else [Node([], {})]
-    stats = Stats(units=start.units if start is not None else 0)
-    before_s = start.elapsed_s if start is not None else 0.0
+    slots, stats, before_s = _resume(start, [Node([], {})])
     size = budget if budget is not None else (None if workers == 1 else 1)
     while True:
         wanted = _wanted(slots, limits)
@@ -307,6 +317,14 @@ def _count(stats: Stats, slots: list[Slot], limits: Limits) -> None:
     stats.complete = not left
 
 
+def _note(stats: Stats, runs: list[Run], limits: Limits) -> None:
+    """Count ``runs`` in order, up to where one worker stops."""
+    for run in runs:
+        if _stops(stats, limits):
+            return
+        stats.note(run)
+
+
 def sample(
     target: Target,
     limits: Limits,
@@ -324,17 +342,15 @@ def sample(
     (``on_progress`` is called after each unit).
     """
     t0 = time.monotonic()
-    done = [s for s in start.slots if not isinstance(s, Node)] if start is not None else []
-    stats = Stats(units=start.units if start is not None else 0)
-    before_s = start.elapsed_s if start is not None else 0.0
-    for runs in done:
-        for run in runs:
-            stats.note(run)
+    done, stats, before_s = _resume(start, [])
+    for slot in done:  # a sample's slots are runs only
+        if not isinstance(slot, Node):
+            _note(stats, slot, limits)
     total = limits.max_runs if limits.max_runs is not None else 100
     workers = 1 if engine is None else engine.workers
     per = MAX_BUDGET if workers == 1 else min(SAMPLE_CHUNK, -(-total // (workers * 4)))
     chunk = max(1, min(per, total))
-    first_index = sum(len(runs) for runs in done)
+    first_index = _runs_in(done)
 
     def units() -> Iterator[SampleUnit]:
         """The units left, each told the time left when the engine takes it."""
@@ -345,13 +361,10 @@ def sample(
 
     for runs in _map(engine, sample_runs, units()):
         stats.units += 1
-        for run in runs:
-            if _stops(stats, limits):
-                break
-            stats.note(run)
+        _note(stats, runs, limits)
         done.append(runs)
-        if on_progress is not None:
-            on_progress(Progress([*done], stats.units, before_s + time.monotonic() - t0))
+        if on_progress is not None:  # (the list itself: it only grows)
+            on_progress(Progress(done, stats.units, before_s + time.monotonic() - t0))
         if _stops(stats, limits) or (limits.time_limit_s is not None and _left(limits, t0) == 0):
             break
     stats.elapsed_s = before_s + time.monotonic() - t0
