@@ -135,3 +135,14 @@ def test_a_real_ctrl_c_saves_the_exploration(tmp_path: Path) -> None:
     (saved,) = tmp_path.glob(f"*{SUFFIX}")
     assert saved.stat().st_size > 0
     assert not list(tmp_path.glob("*.part"))  # each save renamed into place
+
+
+@pytest.mark.parametrize("every", ["0", "-1", "soon"])
+def test_a_bad_save_interval_is_one_error_line(
+    every: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    run = ["explore", "relay", "--out", str(tmp_path), "--save-every", every]
+    code, out, err = run_main(run, capsys)
+    assert (code, out) == (2, "") and err.startswith("error: ") and err.count("\n") == 1
+    assert "--save-every" in err
+    assert not tmp_path.exists() or not any(tmp_path.iterdir())  # nothing run, nothing written
